@@ -1,0 +1,36 @@
+# Two commands set a fresh machine up: `make demo` and `make test` (see README.md).
+PY      ?= python3
+VENV    := .venv
+BIN     := $(VENV)/bin
+STAMP   := $(VENV)/.installed
+TORCH   := torch==2.13.0
+
+.PHONY: demo test test-slow lint bench clean
+
+$(BIN)/python:
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+
+# torch first: with torch==2.13.0 already installed, the project's looser `torch>=` range
+# installs nothing more, instead of pulling a multi-GB CUDA build.
+$(STAMP): pyproject.toml | $(BIN)/python
+	$(BIN)/pip install --quiet $(TORCH)
+	$(BIN)/pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/uavcover bench env --envs 64
+	$(BIN)/uavcover eval --planner random --trials 20 --plot logs/demo-paths.png
+
+test: $(STAMP)
+	$(BIN)/ruff check uavcover sim tests
+	$(BIN)/python -m pytest -q
+
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -q -m slow
+
+bench: $(STAMP)
+	$(BIN)/uavcover bench env
+
+clean:
+	rm -rf $(VENV) build *.egg-info

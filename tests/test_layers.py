@@ -1,0 +1,81 @@
+"""The layers of DESIGN.md point one way: a module may import only its own layer and lower ones.
+
+    geo <- env <- planners <- learn <- mission <- link <- cli
+    record: a leaf (mcap + stdlib), importable from mission upwards
+    sim: a separate package; may import only uavcover.geo; only the CLI may import it
+
+planners and learn sit side by side in DESIGN.md; learn may use the planners' interface
+and evaluation harness, planners never import learn (the mission layer joins them).
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RANK = {"geo": 0, "env": 1, "planners": 2, "learn": 3, "mission": 4, "link": 5, "cli": 6}
+SHARED = {"errors", "__init__"}  # the error root and the version: importable everywhere
+
+
+def _imports(path: Path) -> list[str]:
+    tree = ast.parse(path.read_text(), filename=str(path))
+    names: list[str] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.append(node.module)
+    return names
+
+
+def _layer_of(path: Path) -> str:
+    rel = path.relative_to(ROOT / "uavcover")
+    return rel.parts[0].removesuffix(".py")
+
+
+def _target(name: str) -> str | None:
+    parts = name.split(".")
+    if parts[0] != "uavcover":
+        return None
+    return parts[1] if len(parts) > 1 else "__init__"
+
+
+def test_uavcover_layers_point_one_way() -> None:
+    bad = []
+    for path in sorted((ROOT / "uavcover").rglob("*.py")):
+        layer = _layer_of(path)
+        for name in _imports(path):
+            if name.split(".")[0] == "sim" and layer != "cli":
+                bad.append(f"{path.relative_to(ROOT)} imports the simulator ({name})")
+                continue
+            target = _target(name)
+            if target is None or target in SHARED or target == layer:
+                continue
+            if layer == "record":
+                bad.append(f"{path.relative_to(ROOT)}: record is a leaf but imports {name}")
+            elif target == "record":
+                if RANK.get(layer, 99) < RANK["mission"]:
+                    bad.append(f"{path.relative_to(ROOT)}: {layer} may not import record ({name})")
+            elif RANK.get(target, 99) > RANK.get(layer, 99):
+                bad.append(f"{path.relative_to(ROOT)}: {layer} imports higher layer {name}")
+    assert not bad, "\n".join(bad)
+
+
+def test_sim_talks_to_uavcover_only_through_geo() -> None:
+    sim = ROOT / "sim"
+    bad = []
+    for path in sorted(sim.rglob("*.py")) if sim.exists() else []:
+        for name in _imports(path):
+            target = _target(name)
+            if target is not None and target not in ("geo", "errors", "__init__"):
+                bad.append(f"{path.relative_to(ROOT)} imports {name}")
+    assert not bad, "\n".join(bad)
+
+
+def test_the_checker_sees_a_violation(tmp_path: Path) -> None:
+    # A higher-layer import is what the test above must catch.
+    f = tmp_path / "x.py"
+    f.write_text("import uavcover.cli\nfrom uavcover.env import core\n")
+    assert _imports(f) == ["uavcover.cli", "uavcover.env"]
+    assert RANK[_target("uavcover.cli")] > RANK["env"]

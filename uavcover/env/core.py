@@ -1,0 +1,468 @@
+"""The batched coverage environment: E environments stepped at once, state as arrays.
+
+Rules (DESIGN.md, "The task"):
+
+- A step moves every active agent by its action (9 actions, `actions.DELTAS`). Wind
+  first replaces a move by a neighbouring direction with probability p.
+- A move is a collision when its target cell is blocked (obstacle, outside the area,
+  off-map), when it is diagonal past a blocked orthogonal neighbour (no corner cutting, so
+  that a leg between cell centres never grazes a blocked cell), when the target is held by
+  another active agent, when two agents target one cell, or when two moves cross (swap, or
+  diagonals through one corner). Mode "stop": the agent stays and is penalised; mode
+  "deactivate" (the paper's task): it stays and becomes inactive.
+- Dropout happens at the start of a step; a dropped agent no longer acts or senses.
+- After moving, each active agent senses the k x k window centred on it. An episode ends
+  when every needed cell has been seen, when no agent is active, or at max_steps; an
+  environment that has ended stays frozen until the next reset.
+- With communication delay d, agent i's visit history is its own sensing plus the team's
+  coverage as it was d steps ago (teammates' footprints arrive d steps late).
+
+One uint8 code map per environment holds both the coverage state and the blocked bit, padded
+by P cells (P >= every window radius) so that windows never need clipping: a window is one
+gather through a strided `sliding_window_view`. The padding is blocked and needs no coverage.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+
+from uavcover.env import rng
+from uavcover.env.actions import DELTAS, IS_DIAGONAL, NUM_ACTIONS, STEP_LENGTH, WIND_NEIGHBOURS
+from uavcover.env.config import TaskConfig
+from uavcover.env.instances import Instances, MapSpec, generate
+from uavcover.env.observe import FarField, obs_dim, window_offsets
+from uavcover.errors import ConfigError
+
+# The cell code map: bits 0-1 hold the coverage state, bit 2 says the cell cannot be entered.
+UNSEEN = 0  # needs coverage, not seen yet
+SEEN = 1  # seen by some agent
+FREE_OF_NEED = 2  # needs no coverage (outside the area, off-map, out of every sensor's reach)
+COVERAGE_BITS = 3
+BLOCKED = 4  # obstacle, outside the area, or off-map
+
+
+@dataclass(frozen=True)
+class SensorGroup:
+    """The agents sharing one sensor size k; their observations form one array."""
+
+    k: int
+    agents: np.ndarray  # (n_k,) agent indices, ascending
+    obs_dim: int
+
+
+@dataclass
+class StepResult:
+    """What reset and step return. Arrays are the env's buffers: copy what you keep.
+
+    obs:     k -> (E, n_k, obs_dim(k)) float32 in [0, 1], agents of `env.groups[g]` order.
+    rewards: (E, n) float32.
+    done:    (E,) bool, the episode of that environment is over.
+    active:  (E, n) bool, the agent still acts.
+    """
+
+    obs: dict[int, np.ndarray]
+    rewards: np.ndarray
+    done: np.ndarray
+    active: np.ndarray
+
+
+class CoverageEnv:
+    """A batch of `num_envs` coverage environments under one TaskConfig (and MapSpec)."""
+
+    def __init__(
+        self, config: TaskConfig, num_envs: int = 1, map_spec: MapSpec | None = None
+    ) -> None:
+        if num_envs < 1:
+            raise ConfigError("envs", f"must be at least 1, got {num_envs}")
+        self.config = config
+        self.map_spec = map_spec or MapSpec()
+        self.num_envs = e = num_envs
+        self.n = n = config.agents
+        self.h, self.w = h, w = config.height, config.width
+        j, m = config.near_field, config.far_field
+        self.pad = p = max(max(config.sensors) // 2, j // 2, 1)  # type: ignore[arg-type]
+        self.hp, self.wp = hp, wp = h + 2 * p, w + 2 * p
+        self.cells = hp * wp
+        self.groups: tuple[SensorGroup, ...] = tuple(
+            SensorGroup(
+                k,
+                np.array([i for i, s in enumerate(config.sensors) if s == k], dtype=np.int64),  # type: ignore[arg-type]
+                obs_dim(k, j, m),
+            )
+            for k in config.sensor_types
+        )
+        self.sensor_k = np.array(config.sensors, dtype=np.int64)
+
+        self._base = (np.arange(e, dtype=np.int64) * self.cells)[:, None]  # (E, 1)
+        self._move_off = DELTAS[:, 0] * wp + DELTAS[:, 1]  # (9,) flat offset of each move
+        self._win = {k: window_offsets(k, wp) for k in config.sensor_types}
+        self._interior = (slice(None), slice(p, p + h), slice(p, p + w))
+
+        # state (allocated once; reset fills it)
+        self.code = np.full((e, self.cells), FREE_OF_NEED | BLOCKED, dtype=np.uint8)
+        grid = self.code.reshape(e, hp, wp)
+        # One strided window view per window side: view[env, r, c] is the window whose
+        # top-left is padded cell (r, c); it stays valid because `code` is never reallocated.
+        sides = {max(k, j) for k in config.sensor_types} | set(config.sensor_types)
+        self._views = {side: sliding_window_view(grid, (side, side), axis=(1, 2)) for side in sides}
+        self._env_index = np.broadcast_to(np.arange(e)[:, None], (e, n))
+        self.occ = np.zeros((e, self.cells), dtype=bool)
+        self.pos = np.zeros((e, n, 2), dtype=np.int64)
+        self.flat = np.zeros((e, n), dtype=np.int64)  # padded flat index of each agent's cell
+        self.active = np.zeros((e, n), dtype=bool)
+        self.done = np.zeros(e, dtype=bool)
+        self.last_action = np.zeros((e, n), dtype=np.int64)
+        self.t = 0
+        self.seeds = np.zeros(e, dtype=np.uint64)
+        self.drop_step = np.zeros((e, n), dtype=np.int64)
+        self.needed_total = np.zeros(e, dtype=np.int64)
+        self.remaining = np.zeros(e, dtype=np.int64)
+        self.instances: Instances | None = None
+
+        # metrics
+        self.completion_step = np.zeros(e, dtype=np.int64)
+        self.path_length = np.zeros((e, n), dtype=np.float64)
+        self.redundant = np.zeros((e, n), dtype=np.int64)
+        self.collisions = np.zeros((e, n), dtype=np.int64)
+        self.dropped = np.zeros((e, n), dtype=bool)
+        self.coverage_curve = np.zeros((e, config.max_steps + 1), dtype=np.float32)
+        self.trail = np.zeros((e, config.max_steps + 1, n, 2), dtype=np.int16)
+        self.trail_active = np.zeros((e, config.max_steps + 1, n), dtype=bool)
+
+        # communication delay: own sensing per agent and a ring of past team maps
+        d = config.comm_delay
+        if d > 0:
+            self.own = np.zeros((e * n, self.cells), dtype=bool)
+            self.history = np.zeros((d + 1, e, self.cells), dtype=np.uint8)
+            self.know = np.zeros((e * n, self.cells), dtype=bool)
+            self._know_view = sliding_window_view(self.know.reshape(e * n, hp, wp), (j, j), axis=(1, 2))
+            self.far = FarField(h, w, m, e * n)
+        else:
+            self.far = FarField(h, w, m, e)
+
+        self.obs = {g.k: np.zeros((e, len(g.agents), g.obs_dim), dtype=np.float32) for g in self.groups}
+        self.rewards = np.zeros((e, n), dtype=np.float32)
+
+    # -- public API --------------------------------------------------------------------------
+    def reset(self, seeds: int | np.ndarray | list[int] | None = None) -> StepResult:
+        """Start new episodes. seeds: one int per env (array (E,)), or a base seed s -> s..s+E-1."""
+        e, n, p, h, w = self.num_envs, self.n, self.pad, self.h, self.w
+        if seeds is None:
+            seeds = 0
+        seeds = np.asarray(seeds)
+        if seeds.ndim == 0:
+            seeds = int(seeds) + np.arange(e)
+        if seeds.shape != (e,):
+            raise ConfigError("seeds", f"{seeds.shape[0]} seeds for {e} environments")
+        self.seeds = seeds.astype(np.uint64)
+        inst = generate(self.config, self.seeds, self.map_spec)
+        self.instances = inst
+
+        code = self.code.reshape(e, self.hp, self.wp)
+        code[:] = FREE_OF_NEED | BLOCKED
+        code[self._interior] = np.where(inst.needed, UNSEEN, FREE_OF_NEED) | np.where(
+            ~inst.area | inst.obstacles, BLOCKED, 0
+        )
+        self.needed_total[:] = inst.needed.reshape(e, -1).sum(axis=1)
+
+        self.pos[:] = inst.starts
+        self.flat[:] = (inst.starts[..., 0] + p) * self.wp + inst.starts[..., 1] + p
+        self.active[:] = True
+        self.done[:] = False
+        self.occ[:] = False
+        np.put_along_axis(self.occ, self.flat, True, axis=1)
+        self.last_action[:] = 0
+        self.t = 0
+        self._schedule_drops()
+
+        self.completion_step[:] = self.config.max_steps
+        self.path_length[:] = 0
+        self.redundant[:] = 0
+        self.collisions[:] = 0
+        self.dropped[:] = False
+        self.trail[:] = 0
+        self.trail_active[:] = False
+        if self.config.comm_delay > 0:
+            self.own[:] = False
+            self.history_start = self.code & COVERAGE_BITS  # before anyone sensed
+
+        self.rewards[:] = 0
+        self._sense(self.active)
+        self._record()
+        self.done[:] = self.remaining == 0
+        self.completion_step[self.done] = 0
+        self._observe()
+        return StepResult(self.obs, self.rewards, self.done, self.active)
+
+    def step(self, actions: np.ndarray) -> StepResult:
+        """Advance every environment by one step. actions: (E, n) ints in 0..8."""
+        cfg = self.config
+        a = np.asarray(actions)
+        if a.shape != (self.num_envs, self.n):
+            raise ConfigError("actions", f"shape {a.shape} should be {(self.num_envs, self.n)}")
+        if a.size and (a.min() < 0 or a.max() >= NUM_ACTIONS):
+            raise ConfigError("actions", "action indices must be in 0..8")
+        self.t += 1
+        t = self.t
+        live_env = ~self.done
+        self._dropout(live_env)
+        acting = self.active & live_env[:, None]
+        a = np.where(acting, a, 0).astype(np.int64)
+        if cfg.wind > 0:
+            gust = rng.uniform(self.seeds, t, self.n, rng.STREAM_WIND) < cfg.wind
+            side = (rng.uniform(self.seeds, t, self.n, rng.STREAM_WIND_SIDE) < 0.5).astype(np.int64)
+            a = np.where(gust & (a != 0), WIND_NEIGHBOURS[a, side], a)
+
+        collided = self._collisions(a)
+        moving = (a != 0) & ~collided
+        self.rewards[:] = 0
+        if cfg.collision == "deactivate":
+            gone = collided
+            self.active &= ~gone
+            if gone.any():
+                np.put_along_axis(self.occ, np.where(gone, self.flat, 0), False, axis=1)
+                self.occ[:, 0] = False  # index 0 is padding: never occupied
+        self.rewards -= cfg.rewards.collision * collided
+        self.collisions += collided
+
+        if moving.any():
+            new_flat = self.flat + self._move_off[a]
+            np.put_along_axis(self.occ, np.where(moving, self.flat, 0), False, axis=1)
+            self.occ[:, 0] = False
+            self.flat = np.where(moving, new_flat, self.flat)
+            np.put_along_axis(self.occ, np.where(moving, self.flat, 0), True, axis=1)
+            self.occ[:, 0] = False
+            self.pos += DELTAS[a] * moving[..., None]
+            self.path_length += STEP_LENGTH[a] * moving
+        self.last_action[:] = np.where(acting, a, self.last_action)
+
+        before = self.remaining.copy()
+        self._sense(self.active & live_env[:, None], reward=True)
+        team_gain = (before - self.remaining) / np.maximum(self.needed_total, 1)
+        finished = live_env & (self.remaining == 0)
+        self.rewards += (cfg.rewards.progress * team_gain)[:, None] * acting
+        self.rewards += cfg.rewards.terminal * finished[:, None] * acting
+        self.completion_step[finished] = t
+        self._record()
+        self.done |= finished | ~self.active.any(axis=1) | (t >= cfg.max_steps)
+        self._observe()
+        return StepResult(self.obs, self.rewards, self.done, self.active)
+
+    def action_mask(self) -> np.ndarray:
+        """(E, n, 9) bool: moves that are not certain collisions; stay is always allowed.
+
+        Masks blocked targets, corner cutting and cells held by other agents; it cannot mask
+        two agents choosing one free cell, which the step resolves as a collision.
+        """
+        code = self.code.reshape(-1)
+        here = (self._base + self.flat)[:, :, None]  # (E, n, 1)
+        bad = (code[here + self._move_off] & BLOCKED).astype(bool)
+        bad |= self.occ.reshape(-1)[here + self._move_off]
+        corner = (code[here + DELTAS[:, 0] * self.wp] | code[here + DELTAS[:, 1]]) & BLOCKED
+        bad |= corner.astype(bool) & IS_DIAGONAL
+        bad[:, :, 0] = False
+        mask = ~bad
+        idle = ~(self.active & ~self.done[:, None])
+        mask[idle] = False
+        mask[idle, 0] = True
+        return mask
+
+    def state(self) -> np.ndarray:
+        """Global state for a centralized critic, (E, 3*H*W + 1) float32.
+
+        Concatenates the team's visit map (1 = needs nothing more), the blocked map, the
+        count of active agents per cell, and the elapsed fraction of max_steps.
+        """
+        e, hw = self.num_envs, self.h * self.w
+        code = self._grid()
+        out = np.empty((e, 3 * hw + 1), dtype=np.float32)
+        out[:, :hw] = ((code & COVERAGE_BITS) != UNSEEN).reshape(e, -1)
+        out[:, hw : 2 * hw] = (code >> 2).reshape(e, -1)
+        out[:, 2 * hw : 3 * hw] = self.occ.reshape(e, self.hp, self.wp)[self._interior].reshape(e, -1)
+        out[:, -1] = self.t / self.config.max_steps
+        return out
+
+    @property
+    def state_dim(self) -> int:
+        """Length of `state()`'s vectors."""
+        return 3 * self.h * self.w + 1
+
+    def seen_map(self) -> np.ndarray:
+        """(E, H, W) bool: cells the team has seen (true coverage, no delay)."""
+        return (self._grid() & COVERAGE_BITS) == SEEN
+
+    def needed_map(self) -> np.ndarray:
+        """(E, H, W) bool: cells that must be seen."""
+        return (self._grid() & COVERAGE_BITS) != FREE_OF_NEED
+
+    def blocked_map(self) -> np.ndarray:
+        """(E, H, W) bool: cells that cannot be entered (obstacles and cells outside the area)."""
+        return (self._grid() & BLOCKED).astype(bool)
+
+    def coverage(self) -> np.ndarray:
+        """(E,) fraction of needed cells seen so far."""
+        return 1.0 - self.remaining / np.maximum(self.needed_total, 1)
+
+    # -- internals ---------------------------------------------------------------------------
+    def _grid(self) -> np.ndarray:
+        """The interior (E, H, W) of the code map (a view)."""
+        return self.code.reshape(self.num_envs, self.hp, self.wp)[self._interior]
+
+    def _windows(self, side: int, agents: np.ndarray) -> np.ndarray:
+        """Code-map windows (E, n_g, side, side) centred on the given agents (a copy)."""
+        half = side // 2
+        r = self.pos[:, agents, 0] + (self.pad - half)
+        c = self.pos[:, agents, 1] + (self.pad - half)
+        return self._views[side][self._env_index[:, : len(agents)], r, c]
+
+    def _schedule_drops(self) -> None:
+        cfg = self.config
+        self.drop_step[:] = 0
+        if cfg.drop_agents == 0:
+            return
+        # Which agents drop and when are both drawn from the counter-based stream of step 0.
+        u_who = rng.uniform(self.seeds, 0, self.n, rng.STREAM_DROPOUT)
+        u_when = rng.uniform(self.seeds, 0, self.n, rng.STREAM_DROP_TIME)
+        order = np.argsort(u_who, axis=1, kind="stable")
+        chosen = order[:, : cfg.drop_agents]
+        when = 1 + np.floor(u_when * cfg.effective_drop_window).astype(np.int64)
+        np.put_along_axis(self.drop_step, chosen, np.take_along_axis(when, chosen, axis=1), axis=1)
+
+    def _dropout(self, live_env: np.ndarray) -> None:
+        cfg = self.config
+        drop = np.zeros((self.num_envs, self.n), dtype=bool)
+        if cfg.drop_agents:
+            drop |= self.drop_step == self.t
+        if cfg.dropout_prob > 0:
+            u = rng.uniform(self.seeds, self.t, self.n, rng.STREAM_DROPOUT)
+            cand = self.active & (u < cfg.dropout_prob)
+            allowed = self.active.sum(axis=1) - cfg.min_agents
+            rank = np.argsort(np.argsort(np.where(cand, u, 2.0), axis=1, kind="stable"), axis=1)
+            drop |= cand & (rank < allowed[:, None])
+        drop &= self.active & live_env[:, None]
+        if drop.any():
+            self.active &= ~drop
+            self.dropped |= drop
+            np.put_along_axis(self.occ, np.where(drop, self.flat, 0), False, axis=1)
+            self.occ[:, 0] = False
+
+    def _collisions(self, a: np.ndarray) -> np.ndarray:
+        """(E, n) bool: which of the chosen moves a collide (see the module docstring)."""
+        moving = a != 0
+        if not moving.any():
+            return np.zeros_like(moving)
+        code = self.code.reshape(-1)
+        here = self._base + self.flat
+        tgt = here + self._move_off[a]
+        hit = (code[tgt] & BLOCKED).astype(bool) | self.occ.reshape(-1)[tgt]
+        diag = IS_DIAGONAL[a]
+        if diag.any():
+            side = code[here + DELTAS[a, 0] * self.wp] | code[here + DELTAS[a, 1]]
+            hit |= diag & (side & BLOCKED).astype(bool)
+        if self.n > 1:
+            # Same target, or same midpoint (swaps and crossing diagonals), among movers.
+            d = DELTAS[a]
+            p = self.pad
+            mid = (2 * (self.pos[..., 0] + p) + d[..., 0]) * (2 * self.wp) + 2 * (
+                self.pos[..., 1] + p
+            ) + d[..., 1]
+            mid_keys = 4 * self._base + mid + self.num_envs * self.cells  # after every target
+            dup = _duplicated(np.concatenate([tgt[moving], mid_keys[moving]]))
+            m = int(moving.sum())
+            clash = np.zeros_like(moving)
+            clash[moving] = dup[:m] | dup[m:]
+            hit |= clash
+        return hit & moving
+
+    def _sense(self, sensing: np.ndarray, reward: bool = False) -> None:
+        """Mark the footprints of sensing agents (E, n) seen; individual rewards and metrics."""
+        cfg = self.config
+        code = self.code.reshape(-1)
+        for g in self.groups:
+            cov = self._windows(g.k, g.agents) & COVERAGE_BITS  # (E, n_k, k, k)
+            on = sensing[:, g.agents]
+            new = (cov == UNSEEN) & on[:, :, None, None]
+            n_new = new.sum(axis=(2, 3))
+            self.redundant[:, g.agents] += ((cov == SEEN) & on[:, :, None, None]).sum(axis=(2, 3))
+            env, agent, dy, dx = np.nonzero(new)
+            if env.size:
+                flat = self._base[env, 0] + self.flat[env, g.agents[agent]]
+                flat += (dy - g.k // 2) * self.wp + (dx - g.k // 2)
+                code[flat] = (code[flat] & BLOCKED) | SEEN
+            if reward:
+                self.rewards[:, g.agents] += np.where(
+                    n_new > 0, cfg.rewards.discovery, -cfg.rewards.revisit
+                ) * on
+            if cfg.comm_delay > 0:
+                own_base = (np.arange(self.num_envs)[:, None] * self.n + g.agents[None, :]) * self.cells
+                own_idx = (own_base + self.flat[:, g.agents])[:, :, None] + self._win[g.k]
+                self.own.reshape(-1)[own_idx[on]] = True
+        self.remaining = self.h * self.w - np.count_nonzero(self._grid() & COVERAGE_BITS, axis=(1, 2))
+
+    def _record(self) -> None:
+        t = self.t
+        self.trail[:, t] = self.pos
+        self.trail_active[:, t] = self.active
+        self.coverage_curve[:, t] = self.coverage()
+
+    def _observe(self) -> None:
+        e, n = self.num_envs, self.n
+        cfg = self.config
+        j = cfg.near_field
+        jj, mm = j * j, cfg.far_field**2
+        delay = cfg.comm_delay
+        if delay > 0:
+            self.history[self.t % (delay + 1)] = self.code & COVERAGE_BITS
+            past = self.history[(self.t - delay) % (delay + 1)] if self.t >= delay else self.history_start
+            know = self.know.reshape(e, n, self.cells)
+            np.not_equal(past[:, None, :], UNSEEN, out=know)
+            know |= self.own.reshape(e, n, self.cells)
+            self.far.update(self.know.reshape(e * n, self.hp, self.wp)[self._interior])
+            which = np.arange(e)[:, None] * n + np.arange(n)[None, :]
+        else:
+            self.far.update((self._grid() & COVERAGE_BITS) != UNSEEN)
+            which = self._env_index
+        for g in self.groups:
+            obs = self.obs[g.k]
+            kk = g.k * g.k
+            side = max(g.k, j)
+            win = self._windows(side, g.agents)  # (E, n_k, side, side)
+            lo = (side - g.k) // 2
+            terrain = win[:, :, lo : lo + g.k, lo : lo + g.k] >> 2
+            obs[:, :, :kk] = terrain.reshape(e, len(g.agents), kk)
+            if delay > 0:
+                r = self.pos[:, g.agents, 0] + (self.pad - j // 2)
+                c = self.pos[:, g.agents, 1] + (self.pad - j // 2)
+                near = self._know_view[which[:, g.agents], r, c]
+                obs[:, :, kk : kk + jj] = near.reshape(e, len(g.agents), jj)
+            else:
+                lo = (side - j) // 2
+                near = win[:, :, lo : lo + j, lo : lo + j] & COVERAGE_BITS
+                np.not_equal(
+                    near.reshape(e, len(g.agents), jj), UNSEEN, out=obs[:, :, kk : kk + jj], casting="unsafe"
+                )
+            rows = self.pos[:, g.agents, 0].reshape(-1)
+            cols = self.pos[:, g.agents, 1].reshape(-1)
+            far = obs[:, :, kk + jj : kk + jj + mm]
+            pooled = np.empty((rows.size, mm), dtype=np.float32)
+            self.far.pooled(which[:, g.agents].reshape(-1), rows, cols, pooled)
+            far[:] = pooled.reshape(e, len(g.agents), mm)
+            act = obs[:, :, kk + jj + mm :]
+            act[:] = 0
+            np.put_along_axis(act, self.last_action[:, g.agents, None], 1.0, axis=2)
+
+
+def _duplicated(keys: np.ndarray) -> np.ndarray:
+    """Bool mask (len(keys),): True where the key occurs more than once."""
+    order = np.argsort(keys, kind="stable")
+    sk = keys[order]
+    eq = sk[1:] == sk[:-1]
+    dup_sorted = np.zeros(len(keys), dtype=bool)
+    dup_sorted[1:] |= eq
+    dup_sorted[:-1] |= eq
+    out = np.empty_like(dup_sorted)
+    out[order] = dup_sorted
+    return out
