@@ -1,0 +1,40 @@
+"""A local east/north metric frame centred on a point (azimuthal equidistant, WGS84).
+
+pyproj's aeqd projection centred on the mission keeps geodesic errors below a millimetre
+over tens of kilometres, where flat-earth shortcuts drift by metres (see
+shared/references/mcap_foxglove_cli_geo.md, section 5).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pyproj import CRS, Transformer
+
+
+@dataclass(frozen=True)
+class LocalFrame:
+    """East/north metres around an origin (lat_deg, lon_deg)."""
+
+    lat_deg: float
+    lon_deg: float
+    _to_local: Transformer = field(init=False, repr=False, compare=False)
+    _to_geo: Transformer = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        crs = CRS.from_proj4(
+            f"+proj=aeqd +lat_0={self.lat_deg!r} +lon_0={self.lon_deg!r} +ellps=WGS84 +units=m"
+        )
+        object.__setattr__(self, "_to_local", Transformer.from_crs("EPSG:4326", crs, always_xy=True))
+        object.__setattr__(self, "_to_geo", Transformer.from_crs(crs, "EPSG:4326", always_xy=True))
+
+    def to_local(self, lat_deg: np.ndarray | float, lon_deg: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        """(east_m, north_m) of points given in degrees (arrays of any equal shape)."""
+        east, north = self._to_local.transform(np.asarray(lon_deg, float), np.asarray(lat_deg, float))
+        return np.asarray(east), np.asarray(north)
+
+    def to_geo(self, east_m: np.ndarray | float, north_m: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        """(lat_deg, lon_deg) of points given in local metres."""
+        lon, lat = self._to_geo.transform(np.asarray(east_m, float), np.asarray(north_m, float))
+        return np.asarray(lat), np.asarray(lon)
