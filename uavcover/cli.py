@@ -58,11 +58,14 @@ def bench_env(
     sensor: Annotated[int, typer.Option(help="Sensor side k for every agent.")] = 7,
     steps: Annotated[int, typer.Option(help="Batched steps to time.")] = 500,
     seed: Annotated[int, typer.Option(help="Seed of instances and random actions.")] = 0,
-    scaling: Annotated[bool, typer.Option(help="Also sweep M (16..64), n (2..32) and PettingZoo.")] = False,
+    scaling: Annotated[
+        bool, typer.Option(help="Also sweep M (16..64), n (2..32) and PettingZoo.")
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Step random actions with full observations; print agent-steps per second."""
-    from uavcover.env.bench import bench_env as run, scaling_sweep
+    from uavcover.env.bench import bench_env as run
+    from uavcover.env.bench import scaling_sweep
 
     try:
         result = run(envs=envs, agents=agents, size=size, sensor=sensor, steps=steps, seed=seed)

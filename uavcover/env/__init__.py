@@ -21,3 +21,7 @@ __all__ = [
     "TaskConfig",
     "obs_dim",
 ]
+
+from uavcover.env.pettingzoo_env import CoverageParallelEnv, parallel_env
+
+__all__ += ["CoverageParallelEnv", "parallel_env"]

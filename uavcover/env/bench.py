@@ -18,7 +18,12 @@ from uavcover.env.core import CoverageEnv
 
 
 def bench_env(
-    envs: int = 256, agents: int = 3, size: int = 16, sensor: int = 7, steps: int = 500, seed: int = 0
+    envs: int = 256,
+    agents: int = 3,
+    size: int = 16,
+    sensor: int = 7,
+    steps: int = 500,
+    seed: int = 0,
 ) -> dict[str, Any]:
     """Time `steps` batched steps; return agent-steps per second and the settings."""
     config = TaskConfig(size=size, agents=agents, sensors=(sensor,) * agents, collision="stop")
@@ -55,7 +60,9 @@ def bench_env(
     }
 
 
-def bench_pettingzoo(steps: int = 2000, size: int = 16, agents: int = 3, seed: int = 0) -> dict[str, Any]:
+def bench_pettingzoo(
+    steps: int = 2000, size: int = 16, agents: int = 3, seed: int = 0
+) -> dict[str, Any]:
     """Agent-steps per second through the PettingZoo ParallelEnv (one environment)."""
     from uavcover.env.pettingzoo_env import parallel_env
 
@@ -81,7 +88,9 @@ def scaling_sweep(seed: int = 0) -> dict[str, Any]:
     by_size = [bench_env(size=m, steps=200, seed=seed) for m in (16, 32, 64)]
     by_agents = [bench_env(agents=n, steps=200, seed=seed, size=32) for n in (2, 8, 32)]
     return {
-        "by_size": [{"size": r["size"], "agent_steps_per_s": r["agent_steps_per_s"]} for r in by_size],
+        "by_size": [
+            {"size": r["size"], "agent_steps_per_s": r["agent_steps_per_s"]} for r in by_size
+        ],
         "by_agents": [
             {"agents": r["agents"], "size": r["size"], "agent_steps_per_s": r["agent_steps_per_s"]}
             for r in by_agents
@@ -114,5 +123,7 @@ def print_report(result: dict[str, Any]) -> None:
             t2.add_row(f"M = {r['size']}, n = 3", f"{r['agent_steps_per_s']:,.0f}")
         for r in sc["by_agents"]:
             t2.add_row(f"M = {r['size']}, n = {r['agents']}", f"{r['agent_steps_per_s']:,.0f}")
-        t2.add_row("PettingZoo ParallelEnv (E = 1)", f"{sc['pettingzoo']['agent_steps_per_s']:,.0f}")
+        t2.add_row(
+            "PettingZoo ParallelEnv (E = 1)", f"{sc['pettingzoo']['agent_steps_per_s']:,.0f}"
+        )
         console.print(t2)

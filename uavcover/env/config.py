@@ -135,7 +135,9 @@ class TaskConfig:
         if h < 2 or w < 2:
             raise ConfigError("size", f"grid {h} x {w} is too small", "use at least 2 x 2 cells")
         if h > 4096 or w > 4096:
-            raise ConfigError("size", f"grid {h} x {w} is too large", "use at most 4096 cells a side")
+            raise ConfigError(
+                "size", f"grid {h} x {w} is too large", "use at most 4096 cells a side"
+            )
         if self.agents < 1:
             raise ConfigError("agents", f"must be at least 1, got {self.agents}")
         if len(self.sensors) != self.agents:  # type: ignore[arg-type]
@@ -162,10 +164,8 @@ class TaskConfig:
             raise ConfigError("max_steps", f"must be at least 1, got {self.max_steps}")
         if self.near_field < 1 or self.near_field % 2 == 0:
             raise ConfigError("near_field", f"j = {self.near_field} must be a positive odd number")
-        if not 1 <= self.far_field <= 2 * min(h, w):
-            raise ConfigError(
-                "far_field", f"m = {self.far_field} must be between 1 and {2 * min(h, w)}"
-            )
+        if not 1 <= self.far_field <= 64:
+            raise ConfigError("far_field", f"m = {self.far_field} must be between 1 and 64")
         if self.collision not in ("deactivate", "stop"):
             raise ConfigError("collision", f"{self.collision!r} is not 'deactivate' or 'stop'")
         if self.comm_delay < 0:

@@ -138,18 +138,22 @@ class CoverageEnv:
             self.own = np.zeros((e * n, self.cells), dtype=bool)
             self.history = np.zeros((d + 1, e, self.cells), dtype=np.uint8)
             self.know = np.zeros((e * n, self.cells), dtype=bool)
-            self._know_view = sliding_window_view(self.know.reshape(e * n, hp, wp), (j, j), axis=(1, 2))
+            self._know_view = sliding_window_view(
+                self.know.reshape(e * n, hp, wp), (j, j), axis=(1, 2)
+            )
             self.far = FarField(h, w, m, e * n)
         else:
             self.far = FarField(h, w, m, e)
 
-        self.obs = {g.k: np.zeros((e, len(g.agents), g.obs_dim), dtype=np.float32) for g in self.groups}
+        self.obs = {
+            g.k: np.zeros((e, len(g.agents), g.obs_dim), dtype=np.float32) for g in self.groups
+        }
         self.rewards = np.zeros((e, n), dtype=np.float32)
 
     # -- public API --------------------------------------------------------------------------
     def reset(self, seeds: int | np.ndarray | list[int] | None = None) -> StepResult:
         """Start new episodes. seeds: one int per env (array (E,)), or a base seed s -> s..s+E-1."""
-        e, n, p, h, w = self.num_envs, self.n, self.pad, self.h, self.w
+        e, p = self.num_envs, self.pad
         if seeds is None:
             seeds = 0
         seeds = np.asarray(seeds)
@@ -281,7 +285,9 @@ class CoverageEnv:
         out = np.empty((e, 3 * hw + 1), dtype=np.float32)
         out[:, :hw] = ((code & COVERAGE_BITS) != UNSEEN).reshape(e, -1)
         out[:, hw : 2 * hw] = (code >> 2).reshape(e, -1)
-        out[:, 2 * hw : 3 * hw] = self.occ.reshape(e, self.hp, self.wp)[self._interior].reshape(e, -1)
+        out[:, 2 * hw : 3 * hw] = self.occ.reshape(e, self.hp, self.wp)[self._interior].reshape(
+            e, -1
+        )
         out[:, -1] = self.t / self.config.max_steps
         return out
 
@@ -379,9 +385,11 @@ class CoverageEnv:
             # Same target, or same midpoint (swaps and crossing diagonals), among movers.
             d = DELTAS[a]
             p = self.pad
-            mid = (2 * (self.pos[..., 0] + p) + d[..., 0]) * (2 * self.wp) + 2 * (
-                self.pos[..., 1] + p
-            ) + d[..., 1]
+            mid = (
+                (2 * (self.pos[..., 0] + p) + d[..., 0]) * (2 * self.wp)
+                + 2 * (self.pos[..., 1] + p)
+                + d[..., 1]
+            )
             mid_keys = 4 * self._base + mid + self.num_envs * self.cells  # after every target
             dup = _duplicated(np.concatenate([tgt[moving], mid_keys[moving]]))
             m = int(moving.sum())
@@ -406,14 +414,18 @@ class CoverageEnv:
                 flat += (dy - g.k // 2) * self.wp + (dx - g.k // 2)
                 code[flat] = (code[flat] & BLOCKED) | SEEN
             if reward:
-                self.rewards[:, g.agents] += np.where(
-                    n_new > 0, cfg.rewards.discovery, -cfg.rewards.revisit
-                ) * on
+                self.rewards[:, g.agents] += (
+                    np.where(n_new > 0, cfg.rewards.discovery, -cfg.rewards.revisit) * on
+                )
             if cfg.comm_delay > 0:
-                own_base = (np.arange(self.num_envs)[:, None] * self.n + g.agents[None, :]) * self.cells
+                own_base = (
+                    np.arange(self.num_envs)[:, None] * self.n + g.agents[None, :]
+                ) * self.cells
                 own_idx = (own_base + self.flat[:, g.agents])[:, :, None] + self._win[g.k]
                 self.own.reshape(-1)[own_idx[on]] = True
-        self.remaining = self.h * self.w - np.count_nonzero(self._grid() & COVERAGE_BITS, axis=(1, 2))
+        self.remaining = self.h * self.w - np.count_nonzero(
+            self._grid() & COVERAGE_BITS, axis=(1, 2)
+        )
 
     def _record(self) -> None:
         t = self.t
@@ -429,7 +441,11 @@ class CoverageEnv:
         delay = cfg.comm_delay
         if delay > 0:
             self.history[self.t % (delay + 1)] = self.code & COVERAGE_BITS
-            past = self.history[(self.t - delay) % (delay + 1)] if self.t >= delay else self.history_start
+            past = (
+                self.history[(self.t - delay) % (delay + 1)]
+                if self.t >= delay
+                else self.history_start
+            )
             know = self.know.reshape(e, n, self.cells)
             np.not_equal(past[:, None, :], UNSEEN, out=know)
             know |= self.own.reshape(e, n, self.cells)
@@ -455,7 +471,10 @@ class CoverageEnv:
                 lo = (side - j) // 2
                 near = win[:, :, lo : lo + j, lo : lo + j] & COVERAGE_BITS
                 np.not_equal(
-                    near.reshape(e, len(g.agents), jj), UNSEEN, out=obs[:, :, kk : kk + jj], casting="unsafe"
+                    near.reshape(e, len(g.agents), jj),
+                    UNSEEN,
+                    out=obs[:, :, kk : kk + jj],
+                    casting="unsafe",
                 )
             rows = self.pos[:, g.agents, 0].reshape(-1)
             cols = self.pos[:, g.agents, 1].reshape(-1)

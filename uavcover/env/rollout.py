@@ -58,7 +58,9 @@ class Episodes:
         return out
 
 
-def run_episodes(env: CoverageEnv, policy: Policy, seeds: np.ndarray | int | None = None) -> Episodes:
+def run_episodes(
+    env: CoverageEnv, policy: Policy, seeds: np.ndarray | int | None = None
+) -> Episodes:
     """Reset env with seeds, step `policy` until every episode is over, return the results."""
     env.reset(seeds)
     end_step = np.where(env.done, 0, -1)

@@ -26,15 +26,23 @@ class LocalFrame:
         crs = CRS.from_proj4(
             f"+proj=aeqd +lat_0={self.lat_deg!r} +lon_0={self.lon_deg!r} +ellps=WGS84 +units=m"
         )
-        object.__setattr__(self, "_to_local", Transformer.from_crs("EPSG:4326", crs, always_xy=True))
+        object.__setattr__(
+            self, "_to_local", Transformer.from_crs("EPSG:4326", crs, always_xy=True)
+        )
         object.__setattr__(self, "_to_geo", Transformer.from_crs(crs, "EPSG:4326", always_xy=True))
 
-    def to_local(self, lat_deg: np.ndarray | float, lon_deg: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+    def to_local(
+        self, lat_deg: np.ndarray | float, lon_deg: np.ndarray | float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(east_m, north_m) of points given in degrees (arrays of any equal shape)."""
-        east, north = self._to_local.transform(np.asarray(lon_deg, float), np.asarray(lat_deg, float))
+        east, north = self._to_local.transform(
+            np.asarray(lon_deg, float), np.asarray(lat_deg, float)
+        )
         return np.asarray(east), np.asarray(north)
 
-    def to_geo(self, east_m: np.ndarray | float, north_m: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+    def to_geo(
+        self, east_m: np.ndarray | float, north_m: np.ndarray | float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(lat_deg, lon_deg) of points given in local metres."""
         lon, lat = self._to_geo.transform(np.asarray(east_m, float), np.asarray(north_m, float))
         return np.asarray(lat), np.asarray(lon)
