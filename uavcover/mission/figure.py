@@ -1,0 +1,54 @@
+"""A PNG map of the plans side by side: area, no-fly zones, each vehicle's path per planner."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from uavcover.mission.exports import PALETTE
+from uavcover.mission.items import VehicleMission, waypoint_track
+from uavcover.mission.site import Site
+
+
+def _outline(ax, geom, **kw) -> None:
+    polys = list(geom.geoms) if hasattr(geom, "geoms") else [geom]
+    for p in polys:
+        x, y = p.exterior.xy
+        ax.fill(x, y, **kw)
+        for hole in p.interiors:
+            hx, hy = hole.xy
+            ax.fill(hx, hy, color="white")
+
+
+def plot_plans(
+    path: str | Path, site: Site, plans: Mapping[str, Sequence[VehicleMission]], title: str
+) -> None:
+    """Write the side-by-side map (local east/north metres around the area centre) to path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = max(1, len(plans))
+    fig, axes = plt.subplots(1, n, figsize=(5 * n, 5), squeeze=False)
+    for ax, (planner, missions) in zip(axes[0], plans.items(), strict=False):
+        _outline(ax, site.area_local, facecolor="#dbe9f6", edgecolor="#1f77b4", lw=1.5)
+        for z in site.no_fly_local:
+            _outline(ax, z, facecolor="#f4b6b6", edgecolor="#d62728", lw=1, hatch="//")
+        for m in missions:
+            track = waypoint_track(m)
+            e, nn = site.frame.to_local(track[:, 0], track[:, 1])
+            color = PALETTE[(m.sysid - 1) % len(PALETTE)]
+            ax.plot(np.asarray(e), np.asarray(nn), "-", color=color, lw=1.2, label=m.vehicle_id)
+            ax.plot(float(e[0]), float(nn[0]), "^", color=color, ms=7)
+        ax.set_title(planner)
+        ax.set_aspect("equal")
+        ax.set_xlabel("east (m)")
+        ax.set_ylabel("north (m)")
+        ax.legend(loc="best", fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

@@ -1,0 +1,346 @@
+"""Load mission.yaml: parse with line numbers, validate, check the geometry, freeze.
+
+Every error is a `MissionError` of one line, `FILE:LINE field.path: problem`, so the CLI
+can print it as is and exit with code 2. ruamel.yaml (round-trip mode) keeps the line of
+every key and list item; pydantic's error location is walked through that tree.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+from pydantic import ValidationError
+from ruamel.yaml import YAML
+from ruamel.yaml.comments import CommentedMap, CommentedSeq
+from ruamel.yaml.error import MarkedYAMLError
+from shapely.geometry import shape
+from shapely.geometry.base import BaseGeometry
+
+from uavcover.errors import MissionError
+from uavcover.geo import LocalFrame
+from uavcover.mission.schema import PLANNER_NAMES, MissionSpec, PolygonSpec
+
+#: Launch points farther than this from the area are refused (the local frame stays exact).
+MAX_LAUNCH_DISTANCE_M = 10_000.0
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """One team member: id, sensor (hfov_deg or footprint_m), launch point (lat, lon)."""
+
+    id: str
+    hfov_deg: float | None
+    footprint_m: float | None
+    launch: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Mission:
+    """A validated mission. Geometries are shapely, in (lon, lat) degrees as GeoJSON is.
+
+    area:    Polygon or MultiPolygon (holes respected).
+    no_fly:  one geometry per no-fly entry.
+    heading_deg: None = auto (align with the area's minimum rotated rectangle).
+    """
+
+    name: str
+    path: str
+    text: str
+    area: BaseGeometry
+    no_fly: tuple[BaseGeometry, ...]
+    cell_size_m: float
+    heading_deg: float | None
+    altitude_m: float
+    speed_m_s: float
+    home: tuple[float, float]
+    team: tuple[Vehicle, ...]
+    planners: tuple[str, ...]
+    policy: str
+    max_steps: int
+    wind_speed_m_s: float
+    wind_from_deg: float
+    turbulence: float
+    comm_delay_steps: int
+    dropout_prob: float
+    min_agents: int
+    output: str | None
+    min_altitude_m: float
+    max_altitude_m: float
+    max_items: int
+
+
+def load_mission(path: str | Path) -> Mission:
+    """Read, validate and freeze a mission file; raise MissionError (one line) if it is bad."""
+    path = Path(path)
+    label = path.name
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise MissionError(f"{path}: cannot read the mission file ({err.strerror})") from None
+    return parse_mission(text, label=label, base_dir=path.parent, path=str(path))
+
+
+def parse_mission(
+    text: str, label: str = "mission.yaml", base_dir: Path | None = None, path: str = ""
+) -> Mission:
+    """Validate mission YAML text; `label` names the file in messages, base_dir resolves GeoJSON."""
+    base_dir = base_dir or Path(".")
+    try:
+        tree = YAML().load(text)
+    except MarkedYAMLError as err:
+        mark = err.problem_mark or err.context_mark
+        line = mark.line + 1 if mark is not None else 1
+        raise MissionError(f"{label}:{line} {err.problem or 'invalid YAML'}") from None
+    except Exception as err:  # ruamel raises several unrelated types for odd input
+        raise MissionError(f"{label}:1 invalid YAML ({err})") from None
+    if not isinstance(tree, CommentedMap):
+        raise MissionError(f"{label}:1 the file must be a mapping of keys (name:, area:, ...)")
+    where = _Locator(tree, label)
+    try:
+        spec = MissionSpec.model_validate(_plain(tree))
+    except ValidationError as err:
+        first = err.errors(include_url=False)[0]
+        raise MissionError(where.message(tuple(first["loc"]), _problem(first))) from None
+    return _check(spec, where, base_dir, text, path or label)
+
+
+# -- error locations ------------------------------------------------------------------------
+class _Locator:
+    def __init__(self, tree: CommentedMap, label: str) -> None:
+        self.tree = tree
+        self.label = label
+
+    def line(self, loc: tuple[Any, ...]) -> int:
+        """1-based line of the deepest node of loc present in the file."""
+        node: Any = self.tree
+        line = 0
+        for part in loc:
+            if isinstance(node, CommentedMap) and part in node:
+                line = node.lc.key(part)[0]
+                node = node[part]
+            elif isinstance(node, CommentedSeq) and isinstance(part, int) and part < len(node):
+                line = node.lc.item(part)[0]
+                node = node[part]
+            else:
+                if isinstance(node, (CommentedMap, CommentedSeq)) and line == 0:
+                    line = node.lc.line
+                break
+        return line + 1
+
+    def message(self, loc: tuple[Any, ...], problem: str) -> str:
+        return f"{self.label}:{self.line(loc)} {_path(loc)}: {problem}"
+
+    def error(self, loc: tuple[Any, ...], problem: str) -> MissionError:
+        return MissionError(self.message(loc, problem))
+
+
+def _path(loc: tuple[Any, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "(file)"
+
+
+def _problem(err: dict[str, Any]) -> str:
+    kind = err["type"]
+    if kind == "missing":
+        return "required field is missing"
+    if kind == "extra_forbidden":
+        return "unknown key (check the spelling against the mission.yaml schema v1)"
+    if kind == "value_error":
+        return str(err["msg"]).removeprefix("Value error, ")
+    if kind == "string_pattern_mismatch":
+        return "use 1-64 letters, digits, '.', '_' or '-'"
+    if kind in ("too_short", "too_long"):
+        return str(err["msg"]).replace("List should", "must").replace("Tuple should", "must")
+    if kind.endswith("_type") or kind.endswith("_parsing"):
+        value = err.get("input")
+        return f"{str(err['msg']).replace('Input should be', 'must be')}, got {value!r}"
+    return str(err["msg"])
+
+
+def _plain(node: Any) -> Any:
+    if isinstance(node, dict):
+        return {str(k): _plain(v) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_plain(v) for v in node]
+    return node
+
+
+# -- geometry and cross-field checks ----------------------------------------------------------
+def _check(spec: MissionSpec, where: _Locator, base_dir: Path, text: str, path: str) -> Mission:
+    area = _polygon(spec.area, ("area",), where, base_dir)
+    frame = LocalFrame(area.centroid.y, area.centroid.x)
+    area_m2 = _local_area(area, frame)
+    if area_m2 < spec.grid.cell_size_m**2:
+        raise where.error(
+            ("area",),
+            f"the area ({area_m2:.0f} m^2) is smaller than one cell; "
+            "check the [lat, lon] order or use a smaller grid.cell_size_m",
+        )
+    no_fly = []
+    for i, zone in enumerate(spec.no_fly):
+        geom = _polygon(zone, ("no_fly", i), where, base_dir)
+        if not geom.intersects(area):
+            raise where.error(
+                ("no_fly", i), "the no-fly zone lies entirely outside the area; remove it or fix it"
+            )
+        no_fly.append(geom)
+    if no_fly and area.difference(shapely.union_all(no_fly)).is_empty:
+        raise where.error(("no_fly",), "the no-fly zones cover the whole area")
+
+    ids = [v.id for v in spec.team]
+    for i, vid in enumerate(ids):
+        if vid in ids[:i]:
+            raise where.error(
+                ("team", i, "id"), f"duplicate vehicle id {vid!r}; ids must be unique"
+            )
+    team = []
+    for i, v in enumerate(spec.team):
+        if (v.sensor.hfov_deg is None) == (v.sensor.footprint_m is None):
+            raise where.error(("team", i, "sensor"), "give exactly one of hfov_deg or footprint_m")
+        launch = v.launch or spec.home
+        loc = ("team", i, "launch") if v.launch else ("home",)
+        _check_launch(launch, area, no_fly, frame, where, loc)
+        team.append(Vehicle(v.id, v.sensor.hfov_deg, v.sensor.footprint_m, tuple(launch)))
+    for i, name in enumerate(spec.planners):
+        if name not in PLANNER_NAMES:
+            raise where.error(
+                ("planners", i), f"unknown planner {name!r}; choose from {', '.join(PLANNER_NAMES)}"
+            )
+        if name in spec.planners[:i]:
+            raise where.error(("planners", i), f"planner {name!r} is listed twice")
+    if spec.factors.dropout.min_agents > len(team):
+        raise where.error(
+            ("factors", "dropout", "min_agents"), f"must be at most the team size ({len(team)})"
+        )
+    lim = spec.limits
+    if lim.min_altitude_m >= lim.max_altitude_m:
+        raise where.error(("limits", "min_altitude_m"), "must be below limits.max_altitude_m")
+    return Mission(
+        name=spec.name,
+        path=path,
+        text=text,
+        area=area,
+        no_fly=tuple(no_fly),
+        cell_size_m=spec.grid.cell_size_m,
+        heading_deg=spec.grid.heading_deg,
+        altitude_m=spec.altitude_m,
+        speed_m_s=spec.speed_m_s,
+        home=tuple(spec.home),
+        team=tuple(team),
+        planners=tuple(spec.planners),
+        policy=spec.policy,
+        max_steps=spec.max_steps,
+        wind_speed_m_s=spec.factors.wind.speed_m_s,
+        wind_from_deg=spec.factors.wind.from_deg,
+        turbulence=spec.factors.wind.turbulence,
+        comm_delay_steps=spec.factors.comm_delay_steps,
+        dropout_prob=spec.factors.dropout.prob,
+        min_agents=spec.factors.dropout.min_agents,
+        output=spec.output,
+        min_altitude_m=lim.min_altitude_m,
+        max_altitude_m=lim.max_altitude_m,
+        max_items=lim.max_items,
+    )
+
+
+def _check_launch(launch, area, no_fly, frame, where, loc) -> None:
+    point = shapely.Point(launch[1], launch[0])
+    for geom in no_fly:
+        if geom.contains(point):
+            raise where.error(loc, "the launch point is inside a no-fly zone")
+    e, n = frame.to_local(launch[0], launch[1])
+    local = _to_local(area, frame)
+    if local.distance(shapely.Point(float(e), float(n))) > MAX_LAUNCH_DISTANCE_M:
+        raise where.error(
+            loc, f"the launch point is more than {MAX_LAUNCH_DISTANCE_M / 1000:g} km from the area"
+        )
+
+
+def _to_local(geom: BaseGeometry, frame: LocalFrame) -> BaseGeometry:
+    def fn(xy):
+        e, n = frame.to_local(xy[:, 1], xy[:, 0])
+        return np.stack([e, n], axis=1)
+
+    return shapely.transform(geom, fn)
+
+
+def _local_area(geom: BaseGeometry, frame: LocalFrame) -> float:
+    return float(_to_local(geom, frame).area)
+
+
+def _polygon(spec: PolygonSpec, loc: tuple[Any, ...], where: _Locator, base_dir: Path):
+    if (spec.polygon is None) == (spec.geojson is None):
+        raise where.error(loc, "give exactly one of polygon: [[lat, lon], ...] or geojson: FILE")
+    if spec.polygon is not None:
+        ploc = (*loc, "polygon")
+        pts = [(lon, lat) for lat, lon in spec.polygon]
+        if len(pts) > 1 and pts[0] == pts[-1]:
+            pts = pts[:-1]
+        if len(set(pts)) < 3:
+            raise where.error(
+                ploc, f"a polygon needs at least 3 distinct points, got {len(set(pts))}"
+            )
+        geom = shapely.Polygon(pts)
+        _valid(geom, ploc, where)
+        return geom
+    gloc = (*loc, "geojson")
+    file = (base_dir / spec.geojson).resolve()
+    try:
+        data = json.loads(file.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise where.error(gloc, f"cannot read {spec.geojson} ({err.strerror})") from None
+    except json.JSONDecodeError as err:
+        raise where.error(gloc, f"{spec.geojson} is not valid JSON (line {err.lineno})") from None
+    geoms = []
+    for g in _geometries(data):
+        if g.get("type") not in ("Polygon", "MultiPolygon"):
+            continue
+        try:
+            geom = shape(g)
+        except Exception as err:
+            raise where.error(gloc, f"{spec.geojson}: bad {g.get('type')} ({err})") from None
+        _valid(geom, gloc, where, f"{spec.geojson}: ")
+        geoms.append(geom)
+    if not geoms:
+        raise where.error(gloc, f"{spec.geojson} holds no Polygon or MultiPolygon")
+    return shapely.union_all(geoms) if len(geoms) > 1 else geoms[0]
+
+
+def _geometries(data: Any) -> list[dict]:
+    if not isinstance(data, dict):
+        return []
+    kind = data.get("type")
+    if kind == "FeatureCollection":
+        out = []
+        for f in data.get("features") or []:
+            out += _geometries(f)
+        return out
+    if kind == "Feature":
+        return _geometries(data.get("geometry"))
+    if kind == "GeometryCollection":
+        out = []
+        for g in data.get("geometries") or []:
+            out += _geometries(g)
+        return out
+    return [data]
+
+
+def _valid(geom: BaseGeometry, loc, where: _Locator, prefix: str = "") -> None:
+    if not geom.is_valid:
+        reason = shapely.is_valid_reason(geom)
+        hint = "self-intersecting" if "Self-intersection" in reason else reason
+        raise where.error(
+            loc, f"{prefix}invalid polygon ({hint}); order the points around the boundary"
+        )
+    if geom.area <= 0:
+        raise where.error(loc, f"{prefix}the polygon has zero area")

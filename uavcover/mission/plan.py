@@ -1,0 +1,266 @@
+"""`uavcover plan`: rasterize, run every planner, convert, check, write -- all or nothing.
+
+The planning rollout runs each planner in the coverage environment built from the site:
+the area mask, the no-fly cells as obstacles, the vehicles' launch cells and sensor sizes,
+and the mission's factors mapped onto the task's:
+
+- `factors.wind.turbulence` -> `TaskConfig.wind` (probability that a move is replaced by a
+  neighbouring direction); wind speed and direction are for the simulator only;
+- `factors.comm_delay_steps` -> `comm_delay`; `factors.dropout` -> `dropout_prob`,
+  `min_agents`;
+- collisions use mode "stop": in a plan a refused move keeps the vehicle where it is
+  (the paper's "deactivate" is an evaluation rule, not something to fly).
+
+One step is the time to fly one cell at `speed_m_s`; log times are the run's wall-clock
+start plus steps times that.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+import shapely.prepared
+
+from uavcover.env import CoverageEnv, MapSpec, TaskConfig
+from uavcover.env.rollout import Episodes, collect
+from uavcover.errors import ConfigError, MissionError
+from uavcover.mission.items import MAV_CMD_NAV_WAYPOINT, VehicleMission, build_items, waypoint_track
+from uavcover.mission.load import Mission
+from uavcover.mission.route import free_path
+from uavcover.mission.safety import check_missions
+from uavcover.mission.site import Site, build_site
+
+#: Climb and descent speed assumed for the mission-time estimate (m/s).
+VERTICAL_SPEED_M_S = 2.0
+
+PlannerFactory = Callable[[str], Any]
+
+
+@dataclass
+class PlannerRun:
+    """One planner's plan: rollout results, per-vehicle missions and the figures of merit.
+
+    snapshots: (step, seen (H, W) bool) pairs for the coverage grid.
+    track_m:   (n,) flown track length per vehicle (launch, waypoints, return), metres.
+    time_s:    (n,) estimated mission time per vehicle, seconds.
+    """
+
+    name: str
+    episodes: Episodes
+    needed: np.ndarray
+    snapshots: list[tuple[int, np.ndarray]]
+    missions: list[VehicleMission] = field(default_factory=list)
+    track_m: np.ndarray | None = None
+    time_s: np.ndarray | None = None
+
+    @property
+    def completed(self) -> bool:
+        return bool(self.episodes.completed[0])
+
+    @property
+    def completion_step(self) -> int | None:
+        return int(self.episodes.completion_time[0]) if self.completed else None
+
+    @property
+    def coverage(self) -> float:
+        return float(self.episodes.coverage[0])
+
+    @property
+    def waypoints(self) -> int:
+        return sum(1 for m in self.missions for it in m.items if it.command == MAV_CMD_NAV_WAYPOINT)
+
+    def row(self) -> dict[str, Any]:
+        """The comparison-table row (also the JSON form)."""
+        return {
+            "planner": self.name,
+            "steps_to_full_coverage": self.completion_step,
+            "steps": int(self.episodes.end_step[0]),
+            "coverage": round(self.coverage, 4),
+            "path_length_km": round(float(np.sum(self.track_m)) / 1000, 3),
+            "mission_time_s": round(float(np.sum(self.time_s)), 1),
+            "longest_vehicle_time_s": round(float(np.max(self.time_s)), 1),
+            "waypoints": self.waypoints,
+        }
+
+
+@dataclass
+class PlanResult:
+    """What `plan_mission` produced; files are paths relative to out_dir."""
+
+    mission: Mission
+    site: Site
+    runs: dict[str, PlannerRun]
+    out_dir: Path
+    files: list[str]
+    timings_s: dict[str, float]
+
+
+def task_config(mission: Mission, site: Site) -> TaskConfig:
+    """The coverage task of the planning rollout (see the module docstring for the mapping)."""
+    return TaskConfig(
+        size=site.grid.shape,
+        agents=len(mission.team),
+        sensors=site.sensors,
+        obstacle_density=0.0,
+        max_steps=mission.max_steps,
+        collision="stop",
+        comm_delay=mission.comm_delay_steps,
+        wind=mission.turbulence,
+        dropout_prob=mission.dropout_prob,
+        min_agents=mission.min_agents,
+    )
+
+
+def default_planner_factory(mission: Mission) -> PlannerFactory:
+    """get_planner from uavcover.planners; learned ones get the mission's policy."""
+
+    def make(name: str) -> Any:
+        try:
+            from uavcover.planners import get_planner, planner_info
+        except ImportError as err:
+            raise MissionError(f"planners: the planners package is not available ({err})") from None
+        try:
+            info = planner_info(name)
+        except ConfigError:
+            if name == "emac":
+                raise MissionError(
+                    "planners: 'emac' (the learned policy) is not available yet in this "
+                    "build; plan with the classical ones meanwhile, e.g. planners: [nrl]"
+                ) from None
+            raise MissionError(f"planners: unknown planner {name!r}") from None
+        options = {"policy": mission.policy} if info.learned else {}
+        return get_planner(name, **options)
+
+    return make
+
+
+def rollout(env: CoverageEnv, planner: Any, snapshot_every: int) -> tuple[Episodes, list]:
+    """Run planner on env (one episode, seed 0); keep seen-map snapshots every few steps."""
+    env.reset(0)
+    planner.reset(env)
+    snaps = [(0, env.seen_map()[0].copy())]
+    while not env.done.all():
+        env.step(planner(env))
+        if env.t % snapshot_every == 0 or env.done.all():
+            snaps.append((env.t, env.seen_map()[0].copy()))
+    return collect(env, np.array([env.t])), snaps
+
+
+def to_missions(mission: Mission, site: Site, episodes: Episodes) -> list[VehicleMission]:
+    """Per vehicle, its mission from its cell path in the rollout (plus a way home if needed)."""
+    out = []
+    free = site.area & ~site.obstacles
+    zones = [shapely.prepared.prep(z) for z in site.no_fly_local]
+    for i, (v, path) in enumerate(zip(mission.team, episodes.paths(0), strict=True)):
+        if zones and len(path) > 1:
+            end = site.grid.cell_centre_local(path[-1])
+            e, n = site.frame.to_local(*v.launch)
+            back = shapely.LineString([tuple(end), (float(e), float(n))])
+            if any(z.intersects(back) and not z.touches(back) for z in zones):
+                way = free_path(
+                    free, tuple(int(c) for c in path[-1]), tuple(int(c) for c in path[0])
+                )
+                if way is not None:
+                    path = np.concatenate([path, way[1:]])
+        items, cells = build_items(path, site.grid, v.launch, mission.altitude_m, mission.speed_m_s)
+        out.append(VehicleMission(v.id, i + 1, items, cells, v.launch))
+    return out
+
+
+def _figures(run: PlannerRun, mission: Mission, site: Site) -> None:
+    lengths = []
+    for m in run.missions:
+        track = waypoint_track(m)
+        e, n = site.frame.to_local(track[:, 0], track[:, 1])
+        lengths.append(float(np.sum(np.hypot(np.diff(e), np.diff(n)))))
+    run.track_m = np.asarray(lengths)
+    run.time_s = run.track_m / mission.speed_m_s + 2 * mission.altitude_m / VERTICAL_SPEED_M_S
+
+
+def plan_mission(
+    mission: Mission,
+    out_dir: str | Path,
+    planners: list[str] | None = None,
+    planner_factory: PlannerFactory | None = None,
+    provenance: dict[str, str] | None = None,
+    start_ns: int | None = None,
+    on_phase: Callable[[str, float], None] | None = None,
+) -> PlanResult:
+    """Plan the mission with every planner and write all outputs to out_dir, atomically.
+
+    Outputs go to a hidden sibling directory first and are renamed to out_dir only when
+    everything passed; on any error nothing is left at out_dir. planners: override the
+    mission's list. provenance: settings/versions/git revision for the log's metadata.
+    """
+    from uavcover.mission.write import write_outputs  # the exports pull in matplotlib
+
+    timings: dict[str, float] = {}
+
+    def phase(name: str, t0: float) -> None:
+        timings[name] = time.perf_counter() - t0
+        if on_phase:
+            on_phase(name, timings[name])
+
+    out_dir = Path(out_dir)
+    if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
+        raise MissionError(f"{out_dir}: exists and is not empty; choose another --out")
+    names = list(planners or mission.planners)
+    make = planner_factory or default_planner_factory(mission)
+    start_ns = start_ns if start_ns is not None else time.time_ns()
+
+    t0 = time.perf_counter()
+    site = build_site(mission)
+    phase("rasterize", t0)
+
+    config = task_config(mission, site)
+    spec = MapSpec(area=site.area, obstacles=site.obstacles, starts=site.starts)
+    planner_objs = {name: make(name) for name in names}  # fail on a bad name before any work
+    snapshot_every = max(1, math.ceil(mission.max_steps / 50))
+    runs: dict[str, PlannerRun] = {}
+    for name, planner in planner_objs.items():
+        t0 = time.perf_counter()
+        env = CoverageEnv(config, num_envs=1, map_spec=spec)
+        episodes, snaps = rollout(env, planner, snapshot_every)
+        runs[name] = PlannerRun(name, episodes, env.needed_map()[0].copy(), snaps)
+        phase(f"plan:{name}", t0)
+
+    t0 = time.perf_counter()
+    for run in runs.values():
+        run.missions = to_missions(mission, site, run.episodes)
+        check_missions(
+            run.name,
+            run.missions,
+            site,
+            run.episodes.trail[0],
+            run.episodes.trail_active[0],
+            mission.min_altitude_m,
+            mission.max_altitude_m,
+            mission.max_items,
+        )
+        _figures(run, mission, site)
+    phase("convert", t0)
+
+    t0 = time.perf_counter()
+    tmp = out_dir.parent / f".{out_dir.name}.partial-{os.getpid()}"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir(parents=True)
+    try:
+        files = write_outputs(tmp, mission, site, runs, config, provenance or {}, start_ns)
+        if out_dir.exists():
+            out_dir.rmdir()
+        os.replace(tmp, out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    phase("write", t0)
+    return PlanResult(mission, site, runs, out_dir, files, timings)

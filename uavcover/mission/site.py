@@ -1,0 +1,119 @@
+"""The mission's area on the grid: local frame, grid frame, masks, launch cells, sensor sizes.
+
+- The local frame is a pyproj aeqd centred on the area's centroid.
+- `area` marks cells whose centre lies inside the area polygon (holes respected).
+- `obstacles` marks in-area cells whose square touches a no-fly zone. This is stricter than
+  "centre inside the zone" on purpose: a leg between two neighbouring free cell centres
+  (diagonals never cut a blocked corner in the env) then stays inside the free cells'
+  squares, so no planned leg can clip a zone. No-fly cells still need coverage: a camera
+  sees into the zone from outside it.
+- Launch cells: each vehicle starts on the free in-area cell nearest its launch point; a
+  vehicle whose nearest cell is taken by an earlier vehicle (co-located launches) takes
+  the next nearest free one, in team order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry.base import BaseGeometry
+
+from uavcover.errors import MissionError
+from uavcover.geo import GridFrame, LocalFrame, auto_heading_deg, grid_over, rasterize, sensor_cells
+from uavcover.mission.load import Mission
+
+
+@dataclass(frozen=True, eq=False)
+class Site:
+    """The rasterized mission area.
+
+    area_local, no_fly_local: geometries in local east/north metres.
+    area:      (H, W) bool cells inside the area.
+    obstacles: (H, W) bool in-area cells the vehicles may not enter (no-fly).
+    starts:    (n, 2) int launch cell per vehicle (distinct, free).
+    sensors:   (n,) odd sensor side k per vehicle, in cells.
+    """
+
+    frame: LocalFrame
+    grid: GridFrame
+    area_local: BaseGeometry
+    no_fly_local: tuple[BaseGeometry, ...]
+    area: np.ndarray
+    obstacles: np.ndarray
+    starts: np.ndarray
+    sensors: tuple[int, ...]
+
+
+def to_local(geom: BaseGeometry, frame: LocalFrame) -> BaseGeometry:
+    """A (lon, lat) geometry in local east/north metres."""
+
+    def fn(xy: np.ndarray) -> np.ndarray:
+        e, n = frame.to_local(xy[:, 1], xy[:, 0])
+        return np.stack([e, n], axis=1)
+
+    return shapely.transform(geom, fn)
+
+
+def build_site(mission: Mission) -> Site:
+    """Rasterize the mission's area and no-fly zones; place the launch cells; size sensors."""
+    c = mission.area.centroid
+    frame = LocalFrame(float(c.y), float(c.x))
+    area_local = to_local(mission.area, frame)
+    no_fly_local = tuple(to_local(z, frame) for z in mission.no_fly)
+    heading = mission.heading_deg
+    if heading is None:
+        heading = auto_heading_deg(area_local)
+    grid = grid_over(frame, area_local, mission.cell_size_m, heading)
+    area = rasterize(grid, area_local)
+    obstacles = np.zeros_like(area)
+    if no_fly_local:
+        obstacles = _touching(grid, shapely.union_all(no_fly_local)) & area
+    free = area & ~obstacles
+    if not free.any():
+        raise MissionError(f"{mission.path}: no free cell left in the area at this cell size")
+    sensors = tuple(
+        sensor_cells(mission.cell_size_m, mission.altitude_m, v.hfov_deg, v.footprint_m)
+        for v in mission.team
+    )
+    starts = launch_cells(grid, free, [v.launch for v in mission.team])
+    return Site(frame, grid, area_local, no_fly_local, area, obstacles, starts, sensors)
+
+
+def _touching(grid: GridFrame, zone_local: BaseGeometry) -> np.ndarray:
+    """(H, W) bool: cells whose square intersects zone_local (tested near the zone only)."""
+    g = grid.to_grid_geometry(zone_local)
+    x0, y0, x1, y1 = g.bounds
+    r0, r1 = max(0, int(np.floor(y0)) - 1), min(grid.rows, int(np.ceil(y1)) + 1)
+    c0, c1 = max(0, int(np.floor(x0)) - 1), min(grid.cols, int(np.ceil(x1)) + 1)
+    out = np.zeros(grid.shape, dtype=bool)
+    if r0 >= r1 or c0 >= c1:
+        return out
+    rows, cols = np.meshgrid(np.arange(r0, r1), np.arange(c0, c1), indexing="ij")
+    boxes = shapely.box(cols, rows, cols + 1, rows + 1)
+    shapely.prepare(g)
+    # Touching only along an edge or at a corner does not count: the leg keeps its distance.
+    hit = shapely.intersects(boxes, g) & ~shapely.touches(boxes, g)
+    out[r0:r1, c0:c1] = hit
+    return out
+
+
+def launch_cells(
+    grid: GridFrame, free: np.ndarray, launches: list[tuple[float, float]]
+) -> np.ndarray:
+    """(n, 2) distinct free cells, each the nearest not yet taken to its launch (lat, lon)."""
+    cells = np.argwhere(free)
+    centres = grid.cell_centre_local(cells)
+    if len(cells) < len(launches):
+        raise MissionError(f"{len(launches)} vehicles do not fit on {len(cells)} free cells")
+    taken = np.zeros(len(cells), dtype=bool)
+    out = []
+    for lat, lon in launches:
+        e, n = grid.frame.to_local(lat, lon)
+        d = np.hypot(centres[:, 0] - float(e), centres[:, 1] - float(n))
+        d[taken] = np.inf
+        i = int(np.argmin(d))
+        taken[i] = True
+        out.append(cells[i])
+    return np.asarray(out, dtype=np.int64)
