@@ -18,8 +18,9 @@ Rules (DESIGN.md, "The task"):
   coverage as it was d steps ago (teammates' footprints arrive d steps late).
 
 One uint8 code map per environment holds both the coverage state and the blocked bit, padded
-by P cells (P >= every window radius) so that windows never need clipping: a window is one
-gather through a strided `sliding_window_view`. The padding is blocked and needs no coverage.
+by P cells (P >= every window radius) so that windows never need clipping. The padding is
+blocked and needs no coverage. Moves and collisions are array operations over the whole
+batch; sensing and observations are compiled loops over agents (`kernels.py`).
 """
 
 from __future__ import annotations
@@ -27,13 +28,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 
-from uavcover.env import rng
+from uavcover.env import kernels, rng
 from uavcover.env.actions import DELTAS, IS_DIAGONAL, NUM_ACTIONS, STEP_LENGTH, WIND_NEIGHBOURS
 from uavcover.env.config import TaskConfig
 from uavcover.env.instances import Instances, MapSpec, generate
-from uavcover.env.observe import FarField, obs_dim, window_offsets
+from uavcover.env.observe import far_field_bins, obs_dim
 from uavcover.errors import ConfigError
 
 # The cell code map: bits 0-1 hold the coverage state, bit 2 says the cell cannot be entered.
@@ -98,17 +98,10 @@ class CoverageEnv:
 
         self._base = (np.arange(e, dtype=np.int64) * self.cells)[:, None]  # (E, 1)
         self._move_off = DELTAS[:, 0] * wp + DELTAS[:, 1]  # (9,) flat offset of each move
-        self._win = {k: window_offsets(k, wp) for k in config.sensor_types}
         self._interior = (slice(None), slice(p, p + h), slice(p, p + w))
 
         # state (allocated once; reset fills it)
         self.code = np.full((e, self.cells), FREE_OF_NEED | BLOCKED, dtype=np.uint8)
-        grid = self.code.reshape(e, hp, wp)
-        # One strided window view per window side: view[env, r, c] is the window whose
-        # top-left is padded cell (r, c); it stays valid because `code` is never reallocated.
-        sides = {max(k, j) for k in config.sensor_types} | set(config.sensor_types)
-        self._views = {side: sliding_window_view(grid, (side, side), axis=(1, 2)) for side in sides}
-        self._env_index = np.broadcast_to(np.arange(e)[:, None], (e, n))
         self.occ = np.zeros((e, self.cells), dtype=bool)
         self.pos = np.zeros((e, n, 2), dtype=np.int64)
         self.flat = np.zeros((e, n), dtype=np.int64)  # padded flat index of each agent's cell
@@ -138,12 +131,10 @@ class CoverageEnv:
             self.own = np.zeros((e * n, self.cells), dtype=bool)
             self.history = np.zeros((d + 1, e, self.cells), dtype=np.uint8)
             self.know = np.zeros((e * n, self.cells), dtype=bool)
-            self._know_view = sliding_window_view(
-                self.know.reshape(e * n, hp, wp), (j, j), axis=(1, 2)
-            )
-            self.far = FarField(h, w, m, e * n)
-        else:
-            self.far = FarField(h, w, m, e)
+        self._bins, self._bin_area = far_field_bins(h, w, m)
+        self._sat = np.zeros((e * n if d > 0 else e, h + 1, w + 1), dtype=np.float32)
+        self._n_new = np.zeros((e, n), dtype=np.int64)
+        self._n_again = np.zeros((e, n), dtype=np.int64)
 
         self.obs = {
             g.k: np.zeros((e, len(g.agents), g.obs_dim), dtype=np.float32) for g in self.groups
@@ -171,6 +162,7 @@ class CoverageEnv:
             ~inst.area | inst.obstacles, BLOCKED, 0
         )
         self.needed_total[:] = inst.needed.reshape(e, -1).sum(axis=1)
+        self.remaining[:] = self.needed_total
 
         self.pos[:] = inst.starts
         self.flat[:] = (inst.starts[..., 0] + p) * self.wp + inst.starts[..., 1] + p
@@ -209,6 +201,9 @@ class CoverageEnv:
             raise ConfigError("actions", f"shape {a.shape} should be {(self.num_envs, self.n)}")
         if a.size and (a.min() < 0 or a.max() >= NUM_ACTIONS):
             raise ConfigError("actions", "action indices must be in 0..8")
+        if self.done.all():  # every episode is over: nothing moves until the next reset
+            self.rewards[:] = 0
+            return StepResult(self.obs, self.rewards, self.done, self.active)
         self.t += 1
         t = self.t
         live_env = ~self.done
@@ -330,13 +325,6 @@ class CoverageEnv:
         """The interior (E, H, W) of the code map (a view)."""
         return self.code.reshape(self.num_envs, self.hp, self.wp)[self._interior]
 
-    def _windows(self, side: int, agents: np.ndarray) -> np.ndarray:
-        """Code-map windows (E, n_g, side, side) centred on the given agents (a copy)."""
-        half = side // 2
-        r = self.pos[:, agents, 0] + (self.pad - half)
-        c = self.pos[:, agents, 1] + (self.pad - half)
-        return self._views[side][self._env_index[:, : len(agents)], r, c]
-
     def _schedule_drops(self) -> None:
         cfg = self.config
         self.drop_step[:] = 0
@@ -402,30 +390,42 @@ class CoverageEnv:
         """Mark the footprints of sensing agents (E, n) seen; individual rewards and metrics."""
         cfg = self.config
         code = self.code.reshape(-1)
+        team_new = np.zeros(self.num_envs, dtype=np.int64)
         for g in self.groups:
-            cov = self._windows(g.k, g.agents) & COVERAGE_BITS  # (E, n_k, k, k)
-            on = sensing[:, g.agents]
-            new = (cov == UNSEEN) & on[:, :, None, None]
-            n_new = new.sum(axis=(2, 3))
-            self.redundant[:, g.agents] += ((cov == SEEN) & on[:, :, None, None]).sum(axis=(2, 3))
-            env, agent, dy, dx = np.nonzero(new)
-            if env.size:
-                flat = self._base[env, 0] + self.flat[env, g.agents[agent]]
-                flat += (dy - g.k // 2) * self.wp + (dx - g.k // 2)
-                code[flat] = (code[flat] & BLOCKED) | SEEN
-            if reward:
-                self.rewards[:, g.agents] += (
-                    np.where(n_new > 0, cfg.rewards.discovery, -cfg.rewards.revisit) * on
-                )
+            kernels.sense(
+                code,
+                self.cells,
+                self.wp,
+                self.pad,
+                self.pos,
+                g.agents,
+                g.k,
+                sensing,
+                self._n_new,
+                self._n_again,
+                team_new,
+            )
+        for g in self.groups:
+            kernels.finish_sensing(
+                code, self.cells, self.wp, self.pad, self.pos, g.agents, g.k, sensing
+            )
             if cfg.comm_delay > 0:
-                own_base = (
-                    np.arange(self.num_envs)[:, None] * self.n + g.agents[None, :]
-                ) * self.cells
-                own_idx = (own_base + self.flat[:, g.agents])[:, :, None] + self._win[g.k]
-                self.own.reshape(-1)[own_idx[on]] = True
-        self.remaining = self.h * self.w - np.count_nonzero(
-            self._grid() & COVERAGE_BITS, axis=(1, 2)
-        )
+                kernels.stamp_own(
+                    self.own.reshape(-1),
+                    self.cells,
+                    self.wp,
+                    self.pad,
+                    self.pos,
+                    g.agents,
+                    g.k,
+                    sensing,
+                )
+        self.redundant += self._n_again
+        if reward:
+            self.rewards += (
+                np.where(self._n_new > 0, cfg.rewards.discovery, -cfg.rewards.revisit) * sensing
+            )
+        self.remaining -= team_new
 
     def _record(self) -> None:
         t = self.t
@@ -436,55 +436,54 @@ class CoverageEnv:
     def _observe(self) -> None:
         e, n = self.num_envs, self.n
         cfg = self.config
-        j = cfg.near_field
-        jj, mm = j * j, cfg.far_field**2
         delay = cfg.comm_delay
         if delay > 0:
             self.history[self.t % (delay + 1)] = self.code & COVERAGE_BITS
-            past = (
-                self.history[(self.t - delay) % (delay + 1)]
-                if self.t >= delay
-                else self.history_start
-            )
+            if self.t >= delay:
+                past = self.history[(self.t - delay) % (delay + 1)]
+            else:
+                past = self.history_start
             know = self.know.reshape(e, n, self.cells)
             np.not_equal(past[:, None, :], UNSEEN, out=know)
             know |= self.own.reshape(e, n, self.cells)
-            self.far.update(self.know.reshape(e * n, self.hp, self.wp)[self._interior])
-            which = np.arange(e)[:, None] * n + np.arange(n)[None, :]
+            done = self.know.reshape(-1).view(np.uint8)
+            maps = e * n
         else:
-            self.far.update((self._grid() & COVERAGE_BITS) != UNSEEN)
-            which = self._env_index
+            done = self.code.reshape(-1)
+            maps = e
+        kernels.summed_area(
+            done,
+            maps,
+            self.cells,
+            self.wp,
+            self.pad,
+            self.h,
+            self.w,
+            self._sat,
+            kernels.DONE_OF_CODE,
+        )
         for g in self.groups:
-            obs = self.obs[g.k]
-            kk = g.k * g.k
-            side = max(g.k, j)
-            win = self._windows(side, g.agents)  # (E, n_k, side, side)
-            lo = (side - g.k) // 2
-            terrain = win[:, :, lo : lo + g.k, lo : lo + g.k] >> 2
-            obs[:, :, :kk] = terrain.reshape(e, len(g.agents), kk)
-            if delay > 0:
-                r = self.pos[:, g.agents, 0] + (self.pad - j // 2)
-                c = self.pos[:, g.agents, 1] + (self.pad - j // 2)
-                near = self._know_view[which[:, g.agents], r, c]
-                obs[:, :, kk : kk + jj] = near.reshape(e, len(g.agents), jj)
-            else:
-                lo = (side - j) // 2
-                near = win[:, :, lo : lo + j, lo : lo + j] & COVERAGE_BITS
-                np.not_equal(
-                    near.reshape(e, len(g.agents), jj),
-                    UNSEEN,
-                    out=obs[:, :, kk : kk + jj],
-                    casting="unsafe",
-                )
-            rows = self.pos[:, g.agents, 0].reshape(-1)
-            cols = self.pos[:, g.agents, 1].reshape(-1)
-            far = obs[:, :, kk + jj : kk + jj + mm]
-            pooled = np.empty((rows.size, mm), dtype=np.float32)
-            self.far.pooled(which[:, g.agents].reshape(-1), rows, cols, pooled)
-            far[:] = pooled.reshape(e, len(g.agents), mm)
-            act = obs[:, :, kk + jj + mm :]
-            act[:] = 0
-            np.put_along_axis(act, self.last_action[:, g.agents, None], 1.0, axis=2)
+            kernels.observe(
+                self.code.reshape(-1),
+                done,
+                delay > 0,
+                self.cells,
+                self.wp,
+                self.pad,
+                self.h,
+                self.w,
+                self.pos,
+                g.agents,
+                g.k,
+                cfg.near_field,
+                self._sat,
+                self._bins,
+                self._bin_area,
+                self.last_action,
+                self.obs[g.k],
+                kernels.TERRAIN_OF_CODE,
+                kernels.DONE_OF_CODE,
+            )
 
 
 def _duplicated(keys: np.ndarray) -> np.ndarray:

@@ -156,7 +156,9 @@ def _random_starts(free: np.ndarray, seeds: np.ndarray, n: int) -> np.ndarray:
         raise ConfigError("agents", f"{n} agents do not fit on the free cells of the map")
     keys = rng.uniform(seeds, 0, h * w, _STREAM_STARTS)
     keys = np.where(free.reshape(e, -1), keys, np.inf)
-    chosen = np.argsort(keys, axis=1, kind="stable")[:, :n]
+    first = np.argpartition(keys, n - 1, axis=1)[:, :n]  # the n smallest keys, unordered
+    order = np.argsort(np.take_along_axis(keys, first, axis=1), axis=1, kind="stable")
+    chosen = np.take_along_axis(first, order, axis=1)
     return np.stack([chosen // w, chosen % w], axis=-1).astype(np.int64)
 
 

@@ -1,0 +1,236 @@
+"""Compiled inner loops of the environment step: sensing and observations (numba).
+
+numpy's fancy indexing spends most of its time building index arrays for the many small
+windows an observation reads (k x k, j x j, and 4 corners per far-field bin); these loops
+read the padded code map directly. They are plain functions on arrays, compiled once and
+cached on disk (`cache=True`). Every map is a flat padded uint8 code map (see core.py):
+bits 0-1 coverage (0 = needs coverage and unseen), bit 2 blocked.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+_PENDING = 8  # bit 3: seen during the current step (cleared when the step's sensing ends)
+
+
+@njit(cache=True, nogil=True)
+def sense(
+    code: np.ndarray,
+    cells: int,
+    wp: int,
+    pad: int,
+    pos: np.ndarray,
+    agents: np.ndarray,
+    k: int,
+    on: np.ndarray,
+    n_new: np.ndarray,
+    n_redundant: np.ndarray,
+    team_new: np.ndarray,
+) -> None:
+    """Count, per sensing agent, the cells of its k x k footprint unseen before this step.
+
+    Cells are only marked pending here, so that two agents seeing one new cell in the same
+    step both count it; `team_new` (E,) counts each such cell once. `finish_sensing`
+    turns pending cells into seen ones after every sensor group has sensed.
+    code: (E * cells,) uint8 flat padded code maps; pos: (E, n, 2) cells; agents: (n_k,)
+    indices of the agents with this k; on: (E, n) bool, the agent senses; n_new and
+    n_redundant: (E, n) int64 outputs (written for `agents` only).
+    """
+    q = k // 2
+    for e in range(pos.shape[0]):
+        base = e * cells
+        for s in range(agents.shape[0]):
+            i = agents[s]
+            n_new[e, i] = 0
+            n_redundant[e, i] = 0
+            if not on[e, i]:
+                continue
+            centre = base + (pos[e, i, 0] + pad) * wp + pos[e, i, 1] + pad
+            new = 0
+            again = 0
+            for dy in range(-q, q + 1):
+                row = centre + dy * wp
+                for dx in range(-q, q + 1):
+                    v = code[row + dx]
+                    if v & 3 == 0:
+                        new += 1
+                        if not v & _PENDING:
+                            team_new[e] += 1
+                            code[row + dx] = v | _PENDING
+                    elif v & 3 == 1:
+                        again += 1
+            n_new[e, i] = new
+            n_redundant[e, i] = again
+
+
+@njit(cache=True, nogil=True)
+def finish_sensing(
+    code: np.ndarray,
+    cells: int,
+    wp: int,
+    pad: int,
+    pos: np.ndarray,
+    agents: np.ndarray,
+    k: int,
+    on: np.ndarray,
+) -> None:
+    """Turn the pending cells in the footprints of the sensing agents into seen cells."""
+    q = k // 2
+    for e in range(pos.shape[0]):
+        base = e * cells
+        for s in range(agents.shape[0]):
+            i = agents[s]
+            if not on[e, i]:
+                continue
+            centre = base + (pos[e, i, 0] + pad) * wp + pos[e, i, 1] + pad
+            for dy in range(-q, q + 1):
+                row = centre + dy * wp
+                for dx in range(-q, q + 1):
+                    v = code[row + dx]
+                    if v & _PENDING:
+                        code[row + dx] = (v & ~_PENDING) | 1
+
+
+@njit(cache=True, nogil=True)
+def stamp_own(
+    own: np.ndarray,
+    cells: int,
+    wp: int,
+    pad: int,
+    pos: np.ndarray,
+    agents: np.ndarray,
+    k: int,
+    on: np.ndarray,
+) -> None:
+    """Mark each sensing agent's footprint in its own map own ((E * n * cells,) bool)."""
+    q = k // 2
+    n = pos.shape[1]
+    for e in range(pos.shape[0]):
+        for s in range(agents.shape[0]):
+            i = agents[s]
+            if not on[e, i]:
+                continue
+            centre = (e * n + i) * cells + (pos[e, i, 0] + pad) * wp + pos[e, i, 1] + pad
+            for dy in range(-q, q + 1):
+                row = centre + dy * wp
+                for dx in range(-q, q + 1):
+                    own[row + dx] = True
+
+
+@njit(cache=True, nogil=True)
+def summed_area(
+    done: np.ndarray,
+    maps: int,
+    cells: int,
+    wp: int,
+    pad: int,
+    h: int,
+    w: int,
+    sat: np.ndarray,
+    done_of: np.ndarray,
+) -> None:
+    """Summed-area tables (maps, h+1, w+1) float32 of the nonzero cells of padded maps.
+
+    done: (maps * cells,) flat padded maps; a cell counts when `done & 3` (code maps) or
+    when True (bool knowledge maps, stored as 0/1); done_of: (256,) value of each code.
+    """
+    for b in range(maps):
+        base = b * cells
+        for y in range(h):
+            acc = np.float32(0.0)
+            row = base + (y + pad) * wp + pad
+            for x in range(w):
+                acc += done_of[done[row + x]]
+                sat[b, y + 1, x + 1] = sat[b, y, x + 1] + acc
+
+
+#: Observation value of each code: terrain (blocked bit) and "needs nothing more" (any
+#: coverage bit). Table lookups keep the window loops free of branches.
+TERRAIN_OF_CODE = np.array([(v >> 2) & 1 for v in range(256)], dtype=np.float32)
+DONE_OF_CODE = np.array([1.0 if v & 3 else 0.0 for v in range(256)], dtype=np.float32)
+
+
+@njit(cache=True, nogil=True)
+def observe(
+    code: np.ndarray,
+    know: np.ndarray,
+    know_per_agent: bool,
+    cells: int,
+    wp: int,
+    pad: int,
+    h: int,
+    w: int,
+    pos: np.ndarray,
+    agents: np.ndarray,
+    k: int,
+    j: int,
+    sat: np.ndarray,
+    bins: np.ndarray,
+    bin_area: np.ndarray,
+    last_action: np.ndarray,
+    out: np.ndarray,
+    terrain_of: np.ndarray,
+    done_of: np.ndarray,
+) -> None:
+    """Write the observations (E, n_k, k*k + j*j + m*m + 9) of the agents with sensor k.
+
+    code: flat padded code maps (terrain); know: flat padded maps whose nonzero cells need
+    nothing more, per environment or (know_per_agent) per agent; sat: their summed-area
+    tables (maps, h+1, w+1); bins: (4, m) row start, row end, column start, column end of
+    the far-field bins relative to the window corner (r-h, c-w); bin_area: (m*m,) float32
+    cells per bin; terrain_of, done_of: (256,) float32 value of each code.
+    """
+    m = bins.shape[1]
+    n = pos.shape[1]
+    sw = w + 1
+    y0 = np.empty(m, np.int64)
+    y1 = np.empty(m, np.int64)
+    x0 = np.empty(m, np.int64)
+    x1 = np.empty(m, np.int64)
+    flat_sat = sat.reshape(-1)
+    for e in range(pos.shape[0]):
+        for s in range(agents.shape[0]):
+            i = agents[s]
+            r = pos[e, i, 0]
+            c = pos[e, i, 1]
+            offset = (r + pad) * wp + c + pad
+            obs = out[e, s]
+            o = 0
+            corner = e * cells + offset - (k // 2) * (wp + 1)
+            for dy in range(k):
+                row = corner + dy * wp
+                for dx in range(k):
+                    obs[o + dx] = terrain_of[code[row + dx]]
+                o += k
+            b = e * n + i if know_per_agent else e
+            corner = b * cells + offset - (j // 2) * (wp + 1)
+            for dy in range(j):
+                row = corner + dy * wp
+                for dx in range(j):
+                    obs[o + dx] = done_of[know[row + dx]]
+                o += j
+            for a in range(m):
+                y0[a] = min(max(r - h + bins[0, a], 0), h)
+                y1[a] = min(max(r - h + bins[1, a], 0), h)
+                x0[a] = min(max(c - w + bins[2, a], 0), w)
+                x1[a] = min(max(c - w + bins[3, a], 0), w)
+            sbase = b * (h + 1) * sw
+            for a in range(m):
+                r0 = sbase + y0[a] * sw
+                r1 = sbase + y1[a] * sw
+                rows_in = y1[a] - y0[a]
+                for bb in range(m):
+                    inside = (flat_sat[r1 + x1[bb]] - flat_sat[r0 + x1[bb]]) - (
+                        flat_sat[r1 + x0[bb]] - flat_sat[r0 + x0[bb]]
+                    )
+                    area = bin_area[a * m + bb]
+                    # Off-map cells count as done: (inside + area - in-map area) / area, all
+                    # exact integers in float32, so a fully done bin reads exactly 1.
+                    obs[o] = (inside + (area - rows_in * (x1[bb] - x0[bb]))) / area
+                    o += 1
+            for a in range(9):
+                obs[o + a] = 0.0
+            obs[o + last_action[e, i]] = 1.0
