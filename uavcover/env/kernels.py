@@ -12,7 +12,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-
 _PENDING = 8  # bit 3: seen during the current step (cleared when the step's sensing ends)
 
 
