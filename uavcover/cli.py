@@ -81,6 +81,199 @@ def bench_env(
     print_report(result)
 
 
+# -- plan, inspect, bench plan (issue 5) --------------------------------------------------------
+def _provenance() -> dict[str, str]:
+    """Versions and git revision for the log's metadata (the CLI reads the environment)."""
+    import platform
+    import subprocess
+    from importlib.metadata import PackageNotFoundError, version
+    from pathlib import Path
+
+    out = {"uavcover": __version__, "python": platform.python_version()}
+    for dist in ("numpy", "shapely", "pyproj", "mcap", "pydantic"):
+        try:
+            out[dist] = version(dist)
+        except PackageNotFoundError:
+            out[dist] = "missing"
+    try:
+        repo = Path(__file__).resolve().parents[1]
+        rev = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True,
+                             text=True, timeout=5)
+        out["git_revision"] = rev.stdout.strip() if rev.returncode == 0 else "unknown"
+    except (OSError, subprocess.SubprocessError):
+        out["git_revision"] = "unknown"
+    out["argv"] = " ".join(sys.argv)
+    return out
+
+
+@app.command("plan")
+def plan(
+    mission_file: Annotated[str, typer.Argument(metavar="MISSION.yaml", help="The mission file.")],
+    out: Annotated[
+        str | None, typer.Option(help="Output directory (default logs/<name>-<timestamp>/).")
+    ] = None,
+    planner: Annotated[
+        list[str] | None,
+        typer.Option("--planner", help="Plan with these (repeat); default: the file's."),
+    ] = None,
+    quiet: Annotated[bool, typer.Option(help="Print only the output directory.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Rasterize the area, run the planners, write missions, GeoJSON, a map and the MCAP log."""
+    import time
+    from pathlib import Path
+
+    from uavcover.mission import load_mission
+    from uavcover.mission.plan import plan_mission
+
+    try:
+        mission = load_mission(mission_file)
+        if out is None:
+            stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
+            out_dir = Path(mission.output or "logs") / f"{mission.name}-{stamp}"
+        else:
+            out_dir = Path(out)
+        result = plan_mission(mission, out_dir, planners=planner or None,
+                              provenance=_provenance())
+    except InputError as err:
+        _fail(str(err))
+        return
+    if as_json:
+        typer.echo(json.dumps({"out": str(result.out_dir), "files": result.files,
+                               "timings_s": result.timings_s,
+                               "planners": [r.row() for r in result.runs.values()]}))
+    elif quiet:
+        typer.echo(str(result.out_dir))
+    else:
+        from uavcover.mission.report import print_report
+
+        print_report(result)
+
+
+@app.command("inspect")
+def inspect(
+    log: Annotated[str, typer.Argument(metavar="LOG.mcap", help="An MCAP log.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    plot: Annotated[str | None, typer.Option(help="Write a coverage-over-steps PNG here.")] = None,
+) -> None:
+    """Summarize a log like `mcap info`, plus the mission outcome; recover crashed logs (exit 3)."""
+    from uavcover.errors import LogError
+    from uavcover.record import format_summary, read_summary
+
+    try:
+        summary = read_summary(log)
+    except LogError as err:
+        _fail(str(err))
+        return
+    if plot:
+        from uavcover.mission.figure import plot_coverage
+
+        plot_coverage(plot, summary)
+    typer.echo(json.dumps(summary) if as_json else format_summary(summary))
+    if summary["recovered"]:
+        raise typer.Exit(code=3)
+
+
+@bench_app.command("plan")
+def bench_plan(
+    missions: Annotated[
+        list[str] | None,
+        typer.Argument(help="Mission files (default: the example and large ones)."),
+    ] = None,
+    planner: Annotated[
+        list[str] | None, typer.Option("--planner", help="Plan with these (repeat).")
+    ] = None,
+    end_to_end: Annotated[
+        bool, typer.Option(help="Also time `uavcover plan` in a fresh interpreter.")
+    ] = True,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Time the phases of `uavcover plan` (load, rasterize, plan, convert, write)."""
+    from pathlib import Path
+
+    from uavcover.mission.bench import bench_plan as run
+    from uavcover.mission.bench import print_bench
+
+    paths = [Path(m) for m in missions] if missions else [
+        Path("missions/example.yaml"), Path("missions/large.yaml")]
+    try:
+        report = run(paths, planners=planner or None, end_to_end=end_to_end)
+    except InputError as err:
+        _fail(str(err))
+        return
+    if as_json:
+        typer.echo(json.dumps(report))
+    else:
+        print_bench(report)
+
+
+@app.command("eval")
+def eval_(
+    planner: Annotated[str, typer.Option(help="Planner name: nrl, frontier, lawnmower, random, optimal.")],
+    trials: Annotated[int, typer.Option(help="Trials; trial i uses seed SEED + i (paired).")] = 100,
+    seed: Annotated[int, typer.Option(help="Seed of the first trial.")] = 0,
+    size: Annotated[int, typer.Option(help="Grid side M.")] = 16,
+    agents: Annotated[
+        int | None, typer.Option(help="Team size n (default 3, or the length of --sensors).")
+    ] = None,
+    sensors: Annotated[
+        str | None, typer.Option(help="Sensor side k per agent, e.g. 7,7,9 (default 7 each).")
+    ] = None,
+    obstacle_density: Annotated[float, typer.Option(help="Fraction of obstacle cells.")] = 0.1,
+    max_steps: Annotated[int, typer.Option(help="Episode timeout (steps).")] = 100,
+    comm_delay: Annotated[int, typer.Option(help="Communication delay d (steps).")] = 0,
+    wind: Annotated[float, typer.Option(help="Wind turbulence probability p.")] = 0.0,
+    drop_agents: Annotated[int, typer.Option(help="Agents that drop out during the episode.")] = 0,
+    dropout_prob: Annotated[float, typer.Option(help="Per-step dropout probability.")] = 0.0,
+    policy: Annotated[
+        str | None, typer.Option(help="Checkpoint of a learned planner (learned planners only).")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    plot: Annotated[
+        str | None, typer.Option(metavar="PNG", help="Draw trial 0's paths to this PNG.")
+    ] = None,
+) -> None:
+    """Evaluate a planner on the gridworld task (evaluation collision mode: deactivate)."""
+    from uavcover.env.config import TaskConfig
+    from uavcover.planners import planner_info
+    from uavcover.planners.evaluate import evaluate, print_report
+
+    try:
+        info = planner_info(planner)
+        if policy is not None and not info.learned:
+            _fail(f"--policy: planner {planner!r} is not learned and takes no policy")
+        if plot is not None and not plot.lower().endswith(".png"):
+            _fail(f"--plot: {plot!r} should be a .png file")
+        ks = _parse_sensors(sensors)
+        config = TaskConfig(
+            size=size,
+            agents=agents if agents is not None else (len(ks) if ks else 3),
+            sensors=ks,
+            obstacle_density=obstacle_density,
+            max_steps=max_steps,
+            collision="deactivate",
+            comm_delay=comm_delay,
+            wind=wind,
+            drop_agents=drop_agents,
+            dropout_prob=dropout_prob,
+        )
+        options = {"policy": policy} if policy is not None else {}
+        result = evaluate(planner, config, trials, seed, options, progress=not as_json)
+    except InputError as err:
+        _fail(str(err))
+        return
+    if plot is not None:
+        from uavcover.planners.plot import plot_paths
+
+        plot_paths(result, plot)
+    if as_json:
+        typer.echo(json.dumps(result.summary))
+        return
+    print_report(result)
+    if plot is not None:
+        typer.echo(f"paths of trial 0: {plot}")
+
+
 def main() -> None:
     """Console-script entry point."""
     try:

@@ -137,9 +137,10 @@ def grid_over(
     """The smallest grid of cell_m cells at heading_deg whose cells cover area_local's bounds."""
     probe = GridFrame(frame, 0.0, 0.0, cell_m, heading_deg, 1, 1)
     col0, row0, col1, row1 = probe.to_grid_geometry(area_local).bounds
-    r0, c0 = math.floor(row0), math.floor(col0)
-    rows = max(1, math.ceil(row1) - r0)
-    cols = max(1, math.ceil(col1) - c0)
+    eps = 1e-6  # bounds that sit on a cell edge up to float error do not add a cell
+    r0, c0 = math.floor(row0 + eps), math.floor(col0 + eps)
+    rows = max(1, math.ceil(row1 - eps) - r0)
+    cols = max(1, math.ceil(col1 - eps) - c0)
     e, n = probe.grid_to_local(r0, c0)
     return GridFrame(frame, float(e), float(n), cell_m, heading_deg, int(rows), int(cols))
 

@@ -52,3 +52,26 @@ def plot_plans(
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def plot_coverage(path: str | Path, summary: dict) -> None:
+    """Coverage over steps per planner, from a log summary (`uavcover inspect --plot`)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for p in summary.get("planners", []):
+        curve = np.asarray(p["coverage_curve"], dtype=float).reshape(-1, 2)
+        ax.plot(curve[:, 0], curve[:, 1], label=p["name"])
+    ax.set_xlabel("step")
+    ax.set_ylabel("covered fraction")
+    ax.set_ylim(0, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right")
+    title = Path(summary["file"]).name + (" (recovered)" if summary.get("recovered") else "")
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

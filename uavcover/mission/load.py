@@ -159,8 +159,10 @@ def _problem(err: dict[str, Any]) -> str:
         return str(err["msg"]).removeprefix("Value error, ")
     if kind == "string_pattern_mismatch":
         return "use 1-64 letters, digits, '.', '_' or '-'"
-    if kind in ("too_short", "too_long"):
-        return str(err["msg"]).replace("List should", "must").replace("Tuple should", "must")
+    if kind == "too_short":
+        return f"must have at least {err['ctx']['min_length']} item(s)"
+    if kind == "too_long":
+        return f"must have at most {err['ctx']['max_length']} item(s)"
     if kind.endswith("_type") or kind.endswith("_parsing"):
         value = err.get("input")
         return f"{str(err['msg']).replace('Input should be', 'must be')}, got {value!r}"
@@ -342,5 +344,5 @@ def _valid(geom: BaseGeometry, loc, where: _Locator, prefix: str = "") -> None:
         raise where.error(
             loc, f"{prefix}invalid polygon ({hint}); order the points around the boundary"
         )
-    if geom.area <= 0:
+    if geom.area <= 1e-14:  # square degrees: collinear points up to float error
         raise where.error(loc, f"{prefix}the polygon has zero area")

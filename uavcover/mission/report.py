@@ -1,0 +1,46 @@
+"""The terminal comparison table of a planning run (rich)."""
+
+from __future__ import annotations
+
+from rich.console import Console
+from rich.table import Table
+
+from uavcover.mission.plan import PlanResult
+
+
+def _minutes(s: float) -> str:
+    minutes, seconds = divmod(round(s), 60)
+    return f"{minutes}:{seconds:02d}"
+
+
+def comparison_table(result: PlanResult) -> Table:
+    """One row per planner: steps to full coverage, coverage, km, times, waypoints."""
+    m, g = result.mission, result.site.grid
+    table = Table(
+        title=f"{m.name}: {g.rows} x {g.cols} cells of {g.cell_m:g} m, {len(m.team)} vehicles "
+        f"(k = {', '.join(str(k) for k in result.site.sensors)}), {m.speed_m_s:g} m/s",
+    )
+    for col in ("planner", "steps to full coverage", "coverage", "path (km)",
+                "mission time (min)", "longest vehicle (min)", "waypoints"):
+        table.add_column(col, justify="left" if col == "planner" else "right")
+    for i, run in enumerate(result.runs.values()):
+        row = run.row()
+        steps = row["steps_to_full_coverage"]
+        table.add_row(
+            run.name + (" (flown)" if i == 0 else ""),
+            str(steps) if steps is not None else f"> {row['steps']}",
+            f"{row['coverage']:.3f}",
+            f"{row['path_length_km']:.2f}",
+            _minutes(row["mission_time_s"]),
+            _minutes(row["longest_vehicle_time_s"]),
+            str(row["waypoints"]),
+        )
+    return table
+
+
+def print_report(result: PlanResult, console: Console | None = None) -> None:
+    """Print the table and where the outputs are."""
+    console = console or Console()
+    console.print(comparison_table(result))
+    console.print(f"wrote {len(result.files)} files to {result.out_dir}/ "
+                  f"(missions: *.plan, *.waypoints; map: plans.png; log: plan.mcap)")
