@@ -1,0 +1,267 @@
+"""Flight modes, shaped like PX4's navigator: one class per mode, hooks run every tick.
+
+A mode turns the vehicle's situation into a `Setpoint` for the position controller. PX4
+custom modes are `(sub_mode << 24) | (main_mode << 16)`; these constants are the PX4
+main/sub mode numbers (px4_custom_mode.h).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from typing import TYPE_CHECKING
+
+from sim.physics import Setpoint
+
+if TYPE_CHECKING:
+    from sim.mission_server import MissionItem
+    from sim.vehicle import Vehicle
+
+__all__ = ["MODES", "Mode", "custom_mode", "mode_from_px4"]
+
+PX4_MAIN_AUTO, PX4_MAIN_OFFBOARD = 4, 6
+PX4_SUB_TAKEOFF, PX4_SUB_LOITER, PX4_SUB_MISSION, PX4_SUB_RTL, PX4_SUB_LAND = 2, 3, 4, 5, 6
+
+CMD_WAYPOINT, CMD_LOITER_UNLIM, CMD_LOITER_TIME = 16, 17, 19
+CMD_RTL, CMD_LAND, CMD_TAKEOFF, CMD_CHANGE_SPEED = 20, 21, 22, 178
+
+
+class Mode(enum.Enum):
+    """The flight modes the simulator flies, by PX4 (main, sub) mode."""
+
+    TAKEOFF = (PX4_MAIN_AUTO, PX4_SUB_TAKEOFF)
+    HOLD = (PX4_MAIN_AUTO, PX4_SUB_LOITER)
+    MISSION = (PX4_MAIN_AUTO, PX4_SUB_MISSION)
+    RTL = (PX4_MAIN_AUTO, PX4_SUB_RTL)
+    LAND = (PX4_MAIN_AUTO, PX4_SUB_LAND)
+    OFFBOARD = (PX4_MAIN_OFFBOARD, 0)
+
+
+def custom_mode(mode: Mode) -> int:
+    """The PX4 HEARTBEAT.custom_mode of `mode`."""
+    main, sub = mode.value
+    return (sub << 24) | (main << 16)
+
+
+def mode_from_px4(main: int, sub: int) -> Mode | None:
+    """The mode for a PX4 (main, sub) pair, or None if the simulator does not fly it."""
+    if main == PX4_MAIN_OFFBOARD:
+        return Mode.OFFBOARD
+    for m in Mode:
+        if m.value == (main, sub):
+            return m
+    return None
+
+
+class FlightMode:
+    """A navigator mode: `on_activation` when entered, `on_active` every tick while in it."""
+
+    def on_activation(self, v: Vehicle) -> None:
+        """Entered this mode."""
+
+    def on_active(self, v: Vehicle, dt_s: float) -> None:
+        """One tick in this mode: update `v.setpoint`."""
+
+
+def _hold_here(v: Vehicle) -> Setpoint:
+    b = v.body
+    return Setpoint(b.east_m, b.north_m, b.alt_m, 0.0, land=False)
+
+
+class Hold(FlightMode):
+    """Hold position (PX4 Hold/Loiter); DO_REPOSITION moves the held point."""
+
+    def on_activation(self, v: Vehicle) -> None:
+        target = v.reposition_target
+        v.reposition_target = None
+        if target is not None and not v.body.on_ground:
+            e, n, alt = target
+            v.setpoint = Setpoint(e, n, alt, v.cruise_m_s, leg_start=(v.body.east_m,
+                                                                    v.body.north_m))
+        else:
+            v.setpoint = _hold_here(v)
+
+
+class Takeoff(FlightMode):
+    """Climb straight up to the takeoff altitude, then hold (PX4 Takeoff)."""
+
+    def on_activation(self, v: Vehicle) -> None:
+        b = v.body
+        v.setpoint = Setpoint(b.east_m, b.north_m, v.takeoff_alt_m, 0.0)
+
+    def on_active(self, v: Vehicle, dt_s: float) -> None:
+        if v.armed and abs(v.body.alt_m - v.takeoff_alt_m) <= v.params["NAV_MC_ALT_RAD"]:
+            v.set_mode(Mode.HOLD)
+
+
+class Land(FlightMode):
+    """Descend where we are; disarm on touchdown (PX4 Land)."""
+
+    def on_activation(self, v: Vehicle) -> None:
+        b = v.body
+        v.setpoint = Setpoint(b.east_m, b.north_m, 0.0, 0.0, land=True)
+
+    def on_active(self, v: Vehicle, dt_s: float) -> None:
+        if v.armed and v.body.on_ground:
+            v.disarm("landed")
+
+
+class _Return:
+    """Climb to the return altitude, fly home, land: RTL and a mission's RTL item."""
+
+    CLIMB, RETURN, DESCEND, DONE = range(4)
+
+    def __init__(self, v: Vehicle) -> None:
+        self.alt_m = max(v.body.alt_m, v.params["RTL_RETURN_ALT"])
+        self.phase = self.CLIMB if not v.body.on_ground else self.DONE
+        b = v.body
+        v.setpoint = Setpoint(b.east_m, b.north_m, self.alt_m, 0.0)
+
+    def tick(self, v: Vehicle) -> bool:
+        """Advance the phases; True once landed at home."""
+        b = v.body
+        if self.phase == self.CLIMB and b.alt_m >= self.alt_m - v.params["NAV_MC_ALT_RAD"]:
+            self.phase = self.RETURN
+            v.setpoint = Setpoint(0.0, 0.0, self.alt_m, v.cruise_m_s,
+                                  leg_start=(b.east_m, b.north_m))
+        elif self.phase == self.RETURN and math.hypot(b.east_m, b.north_m) <= 0.5:
+            self.phase = self.DESCEND
+            v.setpoint = Setpoint(0.0, 0.0, 0.0, 0.0, land=True)
+        elif self.phase == self.DESCEND and b.on_ground:
+            self.phase = self.DONE
+        return self.phase == self.DONE
+
+
+class Rtl(FlightMode):
+    """Return to launch and land (PX4 RTL)."""
+
+    def on_activation(self, v: Vehicle) -> None:
+        self._return = _Return(v)
+
+    def on_active(self, v: Vehicle, dt_s: float) -> None:
+        if self._return.tick(v) and v.armed:
+            v.disarm("landed at home")
+
+
+class Offboard(FlightMode):
+    """Follow SET_POSITION_TARGET_GLOBAL_INT; hold if the targets stop (COM_OF_LOSS_T)."""
+
+    def on_active(self, v: Vehicle, dt_s: float) -> None:
+        target = v.offboard_target
+        if target is None or v.link_time_s - v.offboard_target_link_s > v.params["COM_OF_LOSS_T"]:
+            v.statustext(4, "Offboard setpoints lost: holding")
+            v.set_mode(Mode.HOLD)
+            return
+        e, n, alt, yaw_rad = target
+        v.setpoint = Setpoint(e, n, alt, v.cruise_m_s, yaw_rad=yaw_rad)
+
+
+class MissionRun(FlightMode):
+    """Fly the stored mission: current item -> reached -> (hold time) -> advance."""
+
+    def on_activation(self, v: Vehicle) -> None:
+        v.mission_started = True
+        self._begin(v)
+
+    def _begin(self, v: Vehicle) -> None:
+        self._hold_until_s: float | None = None
+        self._return: _Return | None = None
+        self._lifting = False
+        if v.mission_complete or v.mission_seq >= len(v.mission_items):
+            v.setpoint = _hold_here(v)
+            return
+        item = v.mission_items[v.mission_seq]
+        b = v.body
+        if item.command == CMD_CHANGE_SPEED:
+            return
+        if item.command == CMD_RTL:
+            self._return = _Return(v)
+            return
+        if item.command in (CMD_WAYPOINT, CMD_LOITER_TIME, CMD_LOITER_UNLIM, CMD_LAND) \
+                and b.on_ground:
+            # PX4 inserts a takeoff when a mission starts on the ground
+            self._lifting = True
+            alt = max(item.alt_rel_m(v.home_alt_amsl_m), v.params["MIS_TAKEOFF_ALT"])
+            v.setpoint = Setpoint(b.east_m, b.north_m, alt, 0.0)
+            return
+        v.setpoint = self._item_setpoint(v, item)
+
+    def _item_setpoint(self, v: Vehicle, item: MissionItem) -> Setpoint:
+        b = v.body
+        if item.command == CMD_TAKEOFF:
+            return Setpoint(b.east_m, b.north_m, item.alt_rel_m(v.home_alt_amsl_m), 0.0)
+        e, n = (v.local_of(item.lat_deg, item.lon_deg) if item.x or item.y
+                else (b.east_m, b.north_m))
+        alt = item.alt_rel_m(v.home_alt_amsl_m) if item.command != CMD_LAND else b.alt_m
+        return Setpoint(e, n, alt, v.cruise_m_s, leg_start=(b.east_m, b.north_m))
+
+    def on_active(self, v: Vehicle, dt_s: float) -> None:
+        if not v.armed or v.mission_complete or v.mission_seq >= len(v.mission_items):
+            return
+        if v.mission_paused_at_item:
+            return
+        item = v.mission_items[v.mission_seq]
+        b, p = v.body, v.params
+        cmd = item.command
+        if cmd == CMD_CHANGE_SPEED:
+            if item.param2 > 0:
+                v.cruise_override_m_s = float(item.param2)
+            self._advance(v, item)
+            return
+        if self._return is not None:
+            if self._return.tick(v):
+                v.disarm("landed at home")
+                self._advance(v, item)
+            return
+        if self._lifting:
+            if abs(b.alt_m - v.setpoint.alt_m) <= p["NAV_MC_ALT_RAD"]:
+                self._lifting = False
+                v.setpoint = self._item_setpoint(v, item)
+            return
+        sp = v.setpoint
+        if cmd == CMD_TAKEOFF:
+            if abs(b.alt_m - sp.alt_m) <= p["NAV_MC_ALT_RAD"]:
+                self._advance(v, item)
+            return
+        if cmd == CMD_LAND:
+            if not sp.land and math.hypot(sp.east_m - b.east_m, sp.north_m - b.north_m) <= 0.5:
+                v.setpoint = Setpoint(sp.east_m, sp.north_m, 0.0, 0.0, land=True)
+            elif sp.land and b.on_ground:
+                v.disarm("landed")
+                self._advance(v, item)
+            return
+        if cmd in (CMD_WAYPOINT, CMD_LOITER_TIME, CMD_LOITER_UNLIM):
+            if self._hold_until_s is None:
+                radius = item.param2 if cmd == CMD_WAYPOINT and item.param2 > 0 \
+                    else p["NAV_ACC_RAD"]
+                near = math.hypot(sp.east_m - b.east_m, sp.north_m - b.north_m) <= radius
+                if near and abs(sp.alt_m - b.alt_m) <= p["NAV_MC_ALT_RAD"]:
+                    if cmd == CMD_LOITER_UNLIM:
+                        self._hold_until_s = math.inf
+                        return
+                    hold = item.param1 if math.isfinite(item.param1) else 0.0
+                    self._hold_until_s = v.sim_time_s + max(hold, 0.0)
+                    # once there, hold the point itself rather than the leg end
+                    v.setpoint = Setpoint(sp.east_m, sp.north_m, sp.alt_m, 0.0)
+            if self._hold_until_s is not None and v.sim_time_s >= self._hold_until_s:
+                self._advance(v, item)
+            return
+        self._advance(v, item)  # items we do not execute are passed over
+
+    def _advance(self, v: Vehicle, item: MissionItem) -> None:
+        v.mission_reached(item.seq)
+        if item.autocontinue == 0 and v.mission_seq < len(v.mission_items):
+            v.mission_paused_at_item = True
+            v.setpoint = _hold_here(v)
+            return
+        self._begin(v)
+
+
+MODES: dict[Mode, type[FlightMode]] = {
+    Mode.TAKEOFF: Takeoff,
+    Mode.HOLD: Hold,
+    Mode.MISSION: MissionRun,
+    Mode.RTL: Rtl,
+    Mode.LAND: Land,
+    Mode.OFFBOARD: Offboard,
+}

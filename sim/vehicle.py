@@ -1,0 +1,459 @@
+"""One simulated PX4-style multicopter: state, message dispatch, failsafes, the tick.
+
+Transport-free: `receive(datagram)` takes bytes, `outbox` collects bytes to send;
+`sim.server` moves them over UDP. Two clocks: simulated time (flight, telemetry) and link
+time (protocol timers, heartbeat, link-loss), which are the same in lockstep mode and
+wall-clock seconds otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+
+import numpy as np
+
+from sim.commands import handle_command, handle_set_mode
+from sim.config import SimConfig
+from sim.fence import Geofence
+from sim.mav import Codec, mavlink
+from sim.mission_server import FENCE, MISSION, MissionItem, MissionServer
+from sim.modes import MODES, FlightMode, Mode, custom_mode
+from sim.params import ParamTable
+from sim.physics import Body, Limits, Setpoint, step_body
+from sim.telemetry import BUILDERS, StreamScheduler, default_intervals_s
+from sim.wind import Wind
+from uavcover.geo import LocalFrame
+
+__all__ = ["Vehicle"]
+
+M = mavlink
+_BATTERY_CAPACITY_MAH = 5000.0
+_OUR_COMPONENTS = (0, M.MAV_COMP_ID_AUTOPILOT1)
+_MISSION_COMPONENTS = (0, M.MAV_COMP_ID_AUTOPILOT1, M.MAV_COMP_ID_MISSIONPLANNER)
+_MISSION_MESSAGES = frozenset({
+    "MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
+    "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK", "MISSION_CLEAR_ALL"})
+_POSITION_IGNORED = 0b111  # SET_POSITION_TARGET type_mask bits: ignore lat, lon, alt
+_YAW_IGNORED = 1 << 10
+_RELATIVE_FRAMES = {3, 6, 10, 11}
+
+
+class Vehicle:
+    """A simulated vehicle with system id `index + 1`."""
+
+    def __init__(self, index: int, config: SimConfig) -> None:
+        self.index = index
+        self.system_id = index + 1
+        self.config = config
+        origin = LocalFrame(config.home_lat_deg, config.home_lon_deg)
+        lat, lon = origin.to_geo(index * config.spacing_m, 0.0)
+        self.home_lat_deg, self.home_lon_deg = float(lat), float(lon)
+        self.home_alt_amsl_m = config.home_alt_amsl_m
+        self.frame = LocalFrame(self.home_lat_deg, self.home_lon_deg)
+
+        self.codec = Codec(self.system_id, signing_key=config.signing_key)
+        self.encoder = self.codec.encoder
+        self.outbox: list[bytes] = []
+        self.params = ParamTable()
+        if config.faults.link_loss_timeout_s is not None:
+            self.params.set("NAV_DLL_ACT", 2)
+            self.params.set("COM_DL_LOSS_T", config.faults.link_loss_timeout_s)
+        self.streams = StreamScheduler(default_intervals_s(config.telemetry_hz))
+        self.mission = MissionServer(self.encoder, self.send, self._plan_replaced)
+        self.wind = Wind(config.wind, np.random.default_rng([config.seed, index]))
+        self._loss_rng = random.Random(config.seed * 1_000_003 + index)
+        self._kill_at_s = config.faults.kill_at_s.get(index)
+
+        self.body = Body()
+        self.limits = Limits()
+        self.setpoint: Setpoint | None = None
+        self.sim_time_s = 0.0
+        self.link_time_s = 0.0
+        self.alive = True
+        self.armed = False
+        self.takeoff_alt_m = self.params["MIS_TAKEOFF_ALT"]
+        self.cruise_override_m_s: float | None = None
+        self.reposition_target: tuple[float, float, float] | None = None
+        self.offboard_target: tuple[float, float, float, float | None] | None = None
+        self.offboard_target_link_s = -math.inf
+        self.battery_frac = 1.0
+        self.battery_current_a = 0.0
+        self.last_gcs_heartbeat_link_s: float | None = None
+        self.fence = Geofence()
+        self._latched: set[str] = set()
+        self._latlon_cache: tuple[float, float, float] = (-1.0, 0.0, 0.0)
+
+        self.mission_items: list[MissionItem] = []
+        self.mission_seq = 0
+        self.mission_started = False
+        self.mission_complete = False
+        self.mission_paused_at_item = False
+        self.reached: list[int] = []
+
+        self.mode = Mode.HOLD
+        self._mode_impl: FlightMode = MODES[Mode.HOLD]()
+        self._mode_impl.on_activation(self)
+
+    # -- geometry ----------------------------------------------------------------------
+
+    def local_of(self, lat_deg: float, lon_deg: float) -> tuple[float, float]:
+        """(east_m, north_m) of a point relative to this vehicle's home."""
+        e, n = self.frame.to_local(lat_deg, lon_deg)
+        return float(e), float(n)
+
+    def lat_lon_deg(self) -> tuple[float, float]:
+        """The vehicle's current (lat_deg, lon_deg)."""
+        t, lat, lon = self._latlon_cache
+        if t != self.sim_time_s:
+            la, lo = self.frame.to_geo(self.body.east_m, self.body.north_m)
+            lat, lon = float(la), float(lo)
+            self._latlon_cache = (self.sim_time_s, lat, lon)
+        return lat, lon
+
+    # -- what the telemetry reports ----------------------------------------------------
+
+    @property
+    def cruise_m_s(self) -> float:
+        """The speed legs are flown at: DO_CHANGE_SPEED's, else MPC_XY_CRUISE."""
+        return self.cruise_override_m_s or self.params["MPC_XY_CRUISE"]
+
+    @property
+    def base_mode(self) -> int:
+        """HEARTBEAT.base_mode: custom mode, auto/guided/stabilized, armed flag."""
+        flags = (M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | M.MAV_MODE_FLAG_AUTO_ENABLED
+                 | M.MAV_MODE_FLAG_GUIDED_ENABLED | M.MAV_MODE_FLAG_STABILIZE_ENABLED)
+        return flags | (M.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
+
+    @property
+    def custom_mode(self) -> int:
+        """HEARTBEAT.custom_mode in PX4 encoding."""
+        return custom_mode(self.mode)
+
+    @property
+    def landed_state(self) -> int:
+        """MAV_LANDED_STATE for EXTENDED_SYS_STATE."""
+        b = self.body
+        if b.on_ground:
+            return M.MAV_LANDED_STATE_ON_GROUND
+        if self.setpoint is not None and self.setpoint.land:
+            return M.MAV_LANDED_STATE_LANDING
+        if b.climb_m_s > 0.3 and b.alt_m < 2.0:
+            return M.MAV_LANDED_STATE_TAKEOFF
+        return M.MAV_LANDED_STATE_IN_AIR
+
+    @property
+    def battery_voltage_v(self) -> float:
+        """4S pack voltage, sagging under load."""
+        return 4 * (3.5 + 0.7 * self.battery_frac) - 0.01 * self.battery_current_a
+
+    @property
+    def battery_used_mah(self) -> float:
+        """Charge drawn so far."""
+        return (1.0 - self.battery_frac) * _BATTERY_CAPACITY_MAH
+
+    @property
+    def mission_state(self) -> int:
+        """MISSION_STATE for MISSION_CURRENT."""
+        if not self.mission_items:
+            return M.MISSION_STATE_NO_MISSION
+        if self.mission_complete:
+            return M.MISSION_STATE_COMPLETE
+        if self.mode == Mode.MISSION:
+            return M.MISSION_STATE_ACTIVE
+        return M.MISSION_STATE_PAUSED if self.mission_started else M.MISSION_STATE_NOT_STARTED
+
+    @property
+    def mission_mode_flag(self) -> int:
+        """MISSION_CURRENT.mission_mode: 1 in mission mode, 2 suspended."""
+        return 1 if self.mode == Mode.MISSION else 2
+
+    def prearm_failure(self) -> str | None:
+        """Why arming would be refused now, or None."""
+        if self.battery_frac <= self.params["BAT_LOW_THR"]:
+            return "battery low"
+        if not self.fence.empty and not self.fence.contains(self.body.east_m, self.body.north_m):
+            return "vehicle outside geofence"
+        return None
+
+    # -- sending -----------------------------------------------------------------------
+
+    def send(self, msg: mavlink.MAVLink_message) -> None:
+        """Queue a message for every peer (injected packet loss applies)."""
+        loss = self.config.faults.packet_loss
+        buf = self.codec.pack(msg)
+        if loss > 0.0 and self._loss_rng.random() < loss:
+            self.codec.counters.dropped_by_fault += 1
+            return
+        self.outbox.append(buf)
+
+    def statustext(self, severity: int, text: str) -> None:
+        """STATUSTEXT (MAV_SEVERITY, at most 50 characters)."""
+        self.send(self.encoder.statustext_encode(severity, text[:50].encode()))
+
+    def can_send_message(self, msg_id: int) -> bool:
+        """Whether REQUEST_MESSAGE for `msg_id` can be honoured."""
+        return msg_id in BUILDERS
+
+    def send_message_now(self, msg_id: int) -> None:
+        """Send one message of a streamable kind now."""
+        if msg_id in BUILDERS:
+            self.send(BUILDERS[msg_id](self))
+
+    def stream_clock_s(self, msg_id: int) -> float:
+        """The clock a stream paces on (link for HEARTBEAT, simulated otherwise)."""
+        return self.link_time_s if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT else self.sim_time_s
+
+    # -- state changes -----------------------------------------------------------------
+
+    def set_mode(self, mode: Mode, force_reactivate: bool = False) -> bool:
+        """Switch flight mode; False (with a STATUSTEXT) where PX4 would refuse."""
+        if mode == Mode.MISSION and not self.mission_items:
+            self.statustext(M.MAV_SEVERITY_CRITICAL, "Mission rejected: no mission")
+            return False
+        if mode == Mode.OFFBOARD and (
+                self.offboard_target is None
+                or self.link_time_s - self.offboard_target_link_s > self.params["COM_OF_LOSS_T"]):
+            self.statustext(M.MAV_SEVERITY_CRITICAL, "Offboard rejected: no setpoints")
+            return False
+        if mode == self.mode and not force_reactivate:
+            return True
+        self.mode = mode
+        self._mode_impl = MODES[mode]()
+        self._mode_impl.on_activation(self)
+        return True
+
+    def arm(self, force: bool = False) -> bool:
+        """Arm, unless a pre-arm check fails (reason sent as STATUSTEXT)."""
+        if self.armed:
+            return True
+        reason = self.prearm_failure()
+        if reason is not None and not force:
+            self.statustext(M.MAV_SEVERITY_CRITICAL, f"Preflight Fail: {reason}")
+            return False
+        if self.mode in (Mode.LAND, Mode.RTL) and self.body.on_ground:
+            self.set_mode(Mode.HOLD)  # a landed vehicle re-armed starts from hold
+        self.armed = True
+        self.statustext(M.MAV_SEVERITY_INFO, "Armed by external command")
+        return True
+
+    def disarm(self, reason: str, force: bool = False) -> bool:
+        """Disarm; refused in the air unless forced."""
+        if not self.armed:
+            return True
+        if reason == "commanded" and not self.body.on_ground and not force:
+            self.statustext(M.MAV_SEVERITY_CRITICAL, "Disarming denied: not landed")
+            return False
+        self.armed = False
+        self.statustext(M.MAV_SEVERITY_INFO, f"Disarmed ({reason})")
+        return True
+
+    def refresh_setpoint_speed(self) -> None:
+        """Apply a new cruise speed to the leg being flown."""
+        sp = self.setpoint
+        if sp is not None and sp.speed_m_s > 0:
+            sp.speed_m_s = self.cruise_m_s
+
+    def set_mission_current(self, seq: int) -> bool:
+        """Make `seq` the current item; broadcasts MISSION_CURRENT."""
+        if not 0 <= seq < len(self.mission_items):
+            self.statustext(M.MAV_SEVERITY_WARNING, f"Mission item {seq} out of range")
+            return False
+        self.mission_seq = seq
+        self.mission_complete = False
+        self.mission_paused_at_item = False
+        if self.mode == Mode.MISSION:
+            self.set_mode(Mode.MISSION, force_reactivate=True)
+        self.send_message_now(M.MAVLINK_MSG_ID_MISSION_CURRENT)
+        return True
+
+    def mission_reached(self, seq: int) -> None:
+        """An item is done: MISSION_ITEM_REACHED, then the next item (or COMPLETE)."""
+        self.reached.append(seq)
+        self.send(self.encoder.mission_item_reached_encode(seq))
+        if seq + 1 < len(self.mission_items):
+            self.mission_seq = seq + 1
+        else:
+            self.mission_complete = True
+        self.send_message_now(M.MAVLINK_MSG_ID_MISSION_CURRENT)
+
+    def _plan_replaced(self, mission_type: int) -> None:
+        plan = self.mission.plans[mission_type]
+        if mission_type == FENCE:
+            self.fence = Geofence.from_items(plan.items, self.local_of)
+            self._latched.discard("fence")
+            return
+        if mission_type != MISSION:
+            return
+        self.mission_items = plan.items
+        self.mission_seq = 0
+        self.mission_started = False
+        self.mission_complete = False
+        self.mission_paused_at_item = False
+        if self.mode == Mode.MISSION:
+            if self.mission_items:
+                self.set_mode(Mode.MISSION, force_reactivate=True)
+            else:
+                self.set_mode(Mode.HOLD)
+        self.send_message_now(M.MAVLINK_MSG_ID_MISSION_CURRENT)
+
+    # -- receiving ---------------------------------------------------------------------
+
+    def receive(self, datagram: bytes) -> None:
+        """Handle one UDP datagram; nothing in it can stop the vehicle."""
+        if not self.alive:
+            return
+        loss = self.config.faults.packet_loss
+        if loss > 0.0 and self._loss_rng.random() < loss:
+            self.codec.counters.dropped_by_fault += 1
+            return
+        for msg in self.codec.parse(datagram):
+            try:
+                self._dispatch(msg)
+            except Exception:  # a message whose contents we cannot use must not stop us
+                self.codec.counters.handler_errors += 1
+
+    def _for_us(self, msg: mavlink.MAVLink_message, components: tuple[int, ...]) -> bool:
+        return msg.target_system in (0, self.system_id) and msg.target_component in components
+
+    def _dispatch(self, msg: mavlink.MAVLink_message) -> None:
+        kind = msg.get_type()
+        if kind == "HEARTBEAT":
+            if msg.type == M.MAV_TYPE_GCS:
+                self.last_gcs_heartbeat_link_s = self.link_time_s
+                self._latched.discard("link")
+        elif kind in ("COMMAND_LONG", "COMMAND_INT"):
+            if self._for_us(msg, _OUR_COMPONENTS):
+                handle_command(self, msg)
+        elif kind in _MISSION_MESSAGES:
+            if msg.target_system == self.system_id and msg.target_component in _MISSION_COMPONENTS:
+                self.mission.handle(msg, self.link_time_s)
+        elif kind == "MISSION_SET_CURRENT":
+            if msg.target_system == self.system_id:
+                self.set_mission_current(msg.seq)
+        elif kind == "SET_MODE":
+            if msg.target_system == self.system_id:
+                handle_set_mode(self, msg)
+        elif kind == "SET_POSITION_TARGET_GLOBAL_INT":
+            if self._for_us(msg, _OUR_COMPONENTS):
+                self._offboard_setpoint(msg)
+        elif kind == "PARAM_REQUEST_LIST":
+            if self._for_us(msg, _OUR_COMPONENTS):
+                for i in range(len(self.params)):
+                    self._send_param(self.params.name_at(i))
+        elif kind == "PARAM_REQUEST_READ":
+            if self._for_us(msg, _OUR_COMPONENTS):
+                name = self.params.name_at(msg.param_index) if msg.param_index >= 0 \
+                    else _param_name(msg.param_id)
+                if name is not None and self.params.index_of(name) >= 0:
+                    self._send_param(name)
+        elif kind == "PARAM_SET" and self._for_us(msg, _OUR_COMPONENTS):
+            name = _param_name(msg.param_id)
+            if self.params.set(name, msg.param_value):
+                self._send_param(name)
+
+    def _send_param(self, name: str | None) -> None:
+        if name is None:
+            return
+        self.send(self.encoder.param_value_encode(
+            name.encode(), float(self.params[name]), self.params.kind(name), len(self.params),
+            self.params.index_of(name)))
+
+    def _offboard_setpoint(self, msg: mavlink.MAVLink_message) -> None:
+        if msg.type_mask & _POSITION_IGNORED:
+            return  # velocity/acceleration-only setpoints are not simulated
+        e, n = self.local_of(msg.lat_int * 1e-7, msg.lon_int * 1e-7)
+        alt = msg.alt if msg.coordinate_frame in _RELATIVE_FRAMES \
+            else msg.alt - self.home_alt_amsl_m
+        yaw = None if msg.type_mask & _YAW_IGNORED else float(msg.yaw)
+        if not all(math.isfinite(x) for x in (e, n, alt)):
+            return
+        self.offboard_target = (e, n, alt, yaw)
+        self.offboard_target_link_s = self.link_time_s
+
+    # -- the tick ----------------------------------------------------------------------
+
+    def step(self, dt_s: float, sim_time_s: float, link_time_s: float) -> None:
+        """Advance by `dt_s` simulated seconds to `sim_time_s`; emit due telemetry."""
+        if not self.alive:
+            return
+        self.sim_time_s = sim_time_s
+        self.link_time_s = link_time_s
+        if self._kill_at_s is not None and sim_time_s >= self._kill_at_s:
+            self.kill()
+            return
+        self._failsafes()
+        self._mode_impl.on_active(self, dt_s)
+        self._update_limits()
+        wind_e, wind_n = self.wind.step(dt_s, airborne=not self.body.on_ground)
+        step_body(self.body, self.setpoint if self.armed else None, self.limits, wind_e, wind_n,
+                  dt_s)
+        self._drain_battery(dt_s)
+        self.mission.tick(link_time_s)
+        for msg_id in self.streams.due(sim_time_s, link_time_s):
+            self.send(BUILDERS[msg_id](self))
+
+    def kill(self) -> None:
+        """Agent loss: the vehicle stops flying, heartbeating and answering."""
+        self.alive = False
+        self.armed = False
+        self.outbox.clear()
+
+    def _update_limits(self) -> None:
+        p, lim = self.params, self.limits
+        lim.cruise_m_s = self.cruise_m_s
+        lim.max_air_m_s = p["MPC_XY_VEL_MAX"]
+        lim.air_reserve = p["SIM_AIR_RESERVE"]
+        lim.acc_hor_m_s2 = p["MPC_ACC_HOR"]
+        lim.climb_m_s = p["MPC_Z_VEL_MAX_UP"]
+        lim.descend_m_s = p["MPC_Z_VEL_MAX_DN"]
+        lim.land_m_s = p["MPC_LAND_SPEED"]
+        lim.yaw_rate_rad_s = math.radians(p["MPC_YAWRAUTO_MAX"])
+
+    def _drain_battery(self, dt_s: float) -> None:
+        if not self.armed:
+            self.battery_current_a = 0.0
+            return
+        # hover power dominates; fast flight costs a little more
+        load = 0.2 if self.body.on_ground else 1.0 + 0.3 * (self.body.airspeed_m_s / 12.0) ** 2
+        rate_per_s = load / self.params["SIM_BAT_FLT_S"]
+        self.battery_frac = max(self.battery_frac - rate_per_s * dt_s, 0.0)
+        self.battery_current_a = rate_per_s * 3600.0 * _BATTERY_CAPACITY_MAH / 1000.0
+
+    def _failsafes(self) -> None:
+        if not self.armed or self.body.on_ground:
+            return
+        p = self.params
+        if self.battery_frac <= p["BAT_CRIT_THR"] and "battery_critical" not in self._latched:
+            self._latched.add("battery_critical")
+            self.statustext(M.MAV_SEVERITY_EMERGENCY, "Critical battery: landing")
+            self.set_mode(Mode.LAND)
+            return
+        if self.battery_frac <= p["BAT_LOW_THR"] and "battery_low" not in self._latched:
+            self._latched.add("battery_low")
+            self.statustext(M.MAV_SEVERITY_CRITICAL, "Low battery: returning to launch")
+            if self.mode not in (Mode.RTL, Mode.LAND):
+                self.set_mode(Mode.RTL)
+            return
+        if not self.fence.empty and int(p["GF_ACTION"]) == 3:
+            inside = self.fence.contains(self.body.east_m, self.body.north_m)
+            if not inside and "fence" not in self._latched and self.mode not in (Mode.RTL,
+                                                                                 Mode.LAND):
+                self._latched.add("fence")
+                self.statustext(M.MAV_SEVERITY_CRITICAL, "Geofence breached: returning")
+                self.set_mode(Mode.RTL)
+            elif inside:
+                self._latched.discard("fence")
+        last = self.last_gcs_heartbeat_link_s
+        if (int(p["NAV_DLL_ACT"]) == 2 and last is not None and "link" not in self._latched
+                and self.link_time_s - last > p["COM_DL_LOSS_T"]):
+            self._latched.add("link")
+            self.statustext(M.MAV_SEVERITY_CRITICAL, "Data link lost: returning to launch")
+            if self.mode not in (Mode.RTL, Mode.LAND):
+                self.set_mode(Mode.RTL)
+
+
+def _param_name(raw: bytes | str) -> str:
+    if isinstance(raw, bytes):
+        raw = raw.decode("ascii", "replace")
+    return raw.rstrip("\x00")
