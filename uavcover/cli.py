@@ -209,7 +209,9 @@ def bench_plan(
 
 @app.command("eval")
 def eval_(
-    planner: Annotated[str, typer.Option(help="Planner name: nrl, frontier, lawnmower, random, optimal.")],
+    planner: Annotated[
+        str, typer.Option(help="Planner name: nrl, frontier, lawnmower, random, optimal.")
+    ],
     trials: Annotated[int, typer.Option(help="Trials; trial i uses seed SEED + i (paired).")] = 100,
     seed: Annotated[int, typer.Option(help="Seed of the first trial.")] = 0,
     size: Annotated[int, typer.Option(help="Grid side M.")] = 16,

@@ -1,0 +1,120 @@
+"""`frontier`: coordinated multi-robot frontier exploration (Burgard et al. 2005, IEEE T-RO 21(3)).
+
+Each step, for every environment of the batch at once:
+
+1. *Map.* What the agent knows (`env.knowledge_map()`: the team's coverage, or under
+   communication delay its own sensing plus the team's as of d steps ago). Obstacles count
+   only where sensed; unknown cells are assumed free (optimistic planning: an agent's
+   neighbours are always inside its own sensor, so it never steps into the unknown blind).
+   The area outline is known (it is the mission), and so is which cells need coverage.
+2. *Cost.* V_i(t) = BFS steps from agent i to cell t on that map (one batched BFS for all
+   agents of all environments).
+3. *Utility.* A frontier cell is a known free cell whose k_i x k_i footprint holds unseen
+   needed cells; its utility for agent i is that count (the expected information gain)
+   minus beta * V_i(t).
+4. *Coordination.* Greedily pick the best (agent, frontier) pair over the whole team, then
+   discount: the cells in the chosen footprint no longer count as gain for anyone (the
+   grid form of Burgard's U_t' -= P(t' visible from t)), and the chosen cell itself is
+   taken. Repeat until every active agent has a target. When an agent has no frontier left
+   (all it can see is claimed), it takes the best unclaimed one ignoring the discount.
+5. *Re-plan every step*, so the team reacts to dropout, wind and stale knowledge.
+
+Teammate positions are the true current ones (the env does not expose delayed positions).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from uavcover.env.core import CoverageEnv
+from uavcover.planners.grid import UNREACHED, bfs_distance, box_sum
+from uavcover.planners.steer import choose_actions, target_costs
+
+
+class FrontierPlanner:
+    """Greedy coordinated frontier assignment, re-planned every step.
+
+    beta: travel cost in cells of gain per step of BFS distance.
+    """
+
+    name = "frontier"
+    learned = False
+
+    def __init__(self, beta: float = 1.0, seed: int = 0) -> None:
+        self.beta = float(beta)
+        self.seed = seed
+        self.targets: np.ndarray | None = None
+
+    def reset(self, env: CoverageEnv) -> None:
+        self.rng = np.random.default_rng([self.seed, int(env.seeds[0])])
+        self.targets = None
+
+    def __call__(self, env: CoverageEnv) -> np.ndarray:
+        known = env.knowledge_map()  # (E, n, H, W) needs nothing more, as each agent knows
+        unseen = ~known & env.needed_map()[:, None]
+        known_blocked = env.blocked_map()[:, None] & (known | ~env.instances.area[:, None])
+        traversable = ~known_blocked  # (E, n, H, W)
+        self.targets = assign_targets(env, unseen, known, traversable, self.beta)
+        return choose_actions(env, target_costs(env, self.targets, traversable), self.rng)
+
+
+def assign_targets(
+    env: CoverageEnv,
+    unseen: np.ndarray,
+    known: np.ndarray,
+    traversable: np.ndarray,
+    beta: float,
+) -> np.ndarray:
+    """Greedy coordinated targets (E, n, 2); an agent with nothing to do gets its own cell.
+
+    unseen, known, traversable: (E, n, H, W) bool, agent i's view of its environment.
+    """
+    e, n, h, w = unseen.shape
+    pos = env.pos
+    src = np.zeros((e, n, h, w), dtype=bool)
+    src[np.arange(e)[:, None], np.arange(n)[None, :], pos[..., 0], pos[..., 1]] = True
+    dist = bfs_distance(traversable.reshape(e * n, h, w), src.reshape(e * n, h, w))
+    dist = dist.reshape(e, n, h, w).astype(np.float64)
+    candidate = known & traversable & (dist < UNREACHED)
+    ks = env.sensor_k
+    live = env.active & ~env.done[:, None]
+    targets = pos.copy()
+    claimed = np.zeros((e, h, w), dtype=bool)
+    taken = np.zeros((e, h, w), dtype=bool)
+    todo = live.copy()
+    env_idx = np.arange(e)
+    base_gain = _gains(unseen, ks)
+    for _ in range(n):
+        if not todo.any():
+            break
+        gain = _gains(unseen & ~claimed[:, None], ks)
+        # a frontier with only claimed gain still beats standing idle
+        fallback = np.where(base_gain > 0, 1e-3 * base_gain, 0.0)
+        value = np.where(gain > 0, gain.astype(np.float64), fallback)
+        ok = candidate & (value > 0) & ~taken[:, None] & todo[:, :, None, None]
+        util = np.where(ok, value - beta * dist, -np.inf).reshape(e, -1)
+        best = util.argmax(axis=1)
+        has = np.isfinite(util[env_idx, best])
+        if not has.any():
+            break
+        agent, cell = np.divmod(best, h * w)
+        row, col = np.divmod(cell, w)
+        envs, agent, row, col = env_idx[has], agent[has], row[has], col[has]
+        targets[envs, agent] = np.stack([row, col], axis=-1)
+        todo[envs, agent] = False
+        taken[envs, row, col] = True
+        for k in np.unique(ks[agent]):
+            sel = ks[agent] == k
+            r = int(k) // 2
+            for ee, rr, cc in zip(envs[sel], row[sel], col[sel], strict=True):
+                claimed[ee, max(rr - r, 0) : rr + r + 1, max(cc - r, 0) : cc + r + 1] = True
+    return targets
+
+
+def _gains(unseen: np.ndarray, ks: np.ndarray) -> np.ndarray:
+    """Unseen cells in agent i's own k_i footprint around every cell, (E, n, H, W) int32."""
+    out = np.zeros(unseen.shape, dtype=np.int32)
+    for k in np.unique(ks):
+        sel = ks == k
+        out[:, sel] = box_sum(unseen[:, sel], int(k))
+    return out

@@ -1,0 +1,136 @@
+"""Grid helpers shared by the planners: batched BFS, sensor-window sums, path extraction.
+
+Moves follow the environment's rule (`uavcover.env.core`): 8-connected unit moves, and a
+diagonal move needs both orthogonal neighbours it passes free (no corner cutting). So a BFS
+here gives exactly the number of steps an agent needs. All maps are (B, H, W) batches of
+bool grids; BFS runs one numpy dilation per distance level over the whole batch, with no
+Python loop over cells.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Distance of a cell BFS did not reach.
+UNREACHED = np.int32(1 << 20)
+
+_ORTHO = [(-1, 0), (1, 0), (0, -1), (0, 1)]
+_DIAG = [(-1, -1), (-1, 1), (1, -1), (1, 1)]
+
+
+def bfs_distance(
+    free: np.ndarray,
+    sources: np.ndarray,
+    stop_at: np.ndarray | None = None,
+    until: np.ndarray | None = None,
+) -> np.ndarray:
+    """Steps from the nearest source to every cell, (B, H, W) int32 (UNREACHED if none).
+
+    free:    (B, H, W) bool, cells an agent may stand on (sources outside it still start).
+    sources: (B, H, W) bool, distance-0 cells.
+    stop_at: optional (B, 2) int (row, col): stop one level after every one of these cells
+             is reached, so that its 8 neighbours hold their true distance (or UNREACHED
+             when farther); for steering, which needs only the neighbourhood of the agent.
+    until:   optional (B, H, W) bool: stop at the first level at which every batch item has
+             reached one of its `until` cells (or can reach nothing more); for "nearest of".
+    """
+    free = np.asarray(free, dtype=bool)
+    b, h, w = free.shape
+    fp = np.zeros((b, h + 2, w + 2), dtype=bool)
+    fp[:, 1:-1, 1:-1] = free
+    # diagonal move (dr, dc) into (r, c) needs (r - dr, c) and (r, c - dc) free
+    diag_ok = [
+        free & fp[:, 1 - dr : h + 1 - dr, 1:-1] & fp[:, 1:-1, 1 - dc : w + 1 - dc]
+        for dr, dc in _DIAG
+    ]
+    reached = np.zeros((b, h + 2, w + 2), dtype=bool)
+    reached[:, 1:-1, 1:-1] = sources
+    dist = np.where(sources, 0, UNREACHED).astype(np.int32)
+    stop_rows = stop_cols = None
+    if stop_at is not None:
+        stop_rows, stop_cols = np.asarray(stop_at)[:, 0], np.asarray(stop_at)[:, 1]
+    level, extra = 0, -1
+    while True:
+        level += 1
+
+        def shifted(dr: int, dc: int) -> np.ndarray:
+            return reached[:, 1 - dr : h + 1 - dr, 1 - dc : w + 1 - dc]
+
+        new = shifted(*_ORTHO[0]) | shifted(*_ORTHO[1]) | shifted(*_ORTHO[2]) | shifted(*_ORTHO[3])
+        new &= free
+        for (dr, dc), ok in zip(_DIAG, diag_ok, strict=True):
+            new |= shifted(dr, dc) & ok
+        inner = reached[:, 1:-1, 1:-1]
+        new &= ~inner
+        if not new.any():
+            break
+        dist[new] = level
+        inner |= new
+        if until is not None and (inner & until).any(axis=(1, 2)).all():
+            break
+        if stop_rows is not None:
+            if extra < 0 and inner[np.arange(b), stop_rows, stop_cols].all():
+                extra = level + 1
+            if level == extra:
+                break
+    return dist
+
+
+def box_sum(mask: np.ndarray, k: int) -> np.ndarray:
+    """Count of True cells in the k x k window centred on each cell, (..., H, W) int32.
+
+    mask: (..., H, W) bool; cells beyond the edge count as False. k odd.
+    """
+    r = k // 2
+    m = np.asarray(mask, dtype=np.int32)
+    *lead, h, w = m.shape
+    s = np.zeros((*lead, h + 1, w + 1), dtype=np.int32)
+    s[..., 1:, 1:] = m.cumsum(-2).cumsum(-1)
+    r0 = np.clip(np.arange(h) - r, 0, h)
+    r1 = np.clip(np.arange(h) + r + 1, 0, h)
+    c0 = np.clip(np.arange(w) - r, 0, w)
+    c1 = np.clip(np.arange(w) + r + 1, 0, w)
+    return (
+        s[..., r1[:, None], c1[None, :]]
+        - s[..., r0[:, None], c1[None, :]]
+        - s[..., r1[:, None], c0[None, :]]
+        + s[..., r0[:, None], c0[None, :]]
+    )
+
+
+def window(shape: tuple[int, int], row: int, col: int, k: int) -> tuple[slice, slice]:
+    """Slices of the k x k window centred on (row, col), clipped to a grid of `shape`."""
+    r = k // 2
+    return (
+        slice(max(row - r, 0), min(row + r + 1, shape[0])),
+        slice(max(col - r, 0), min(col + r + 1, shape[1])),
+    )
+
+
+def neighbour_cells(row: int, col: int, free: np.ndarray) -> list[tuple[int, int]]:
+    """The cells one legal move away from (row, col) on the (H, W) map `free` (no stay)."""
+    h, w = free.shape
+    out = []
+    for dr, dc in _ORTHO + _DIAG:
+        r, c = row + dr, col + dc
+        if not (0 <= r < h and 0 <= c < w) or not free[r, c]:
+            continue
+        if dr and dc and not (free[row + dr, col] and free[row, col + dc]):
+            continue
+        out.append((r, c))
+    return out
+
+
+def path_to(dist: np.ndarray, free: np.ndarray, goal: tuple[int, int]) -> list[tuple[int, int]]:
+    """Cells from just after the source to `goal`, following a BFS field `dist` (H, W) down.
+
+    dist must come from `bfs_distance` with a single source; goal must be reached.
+    Prefers orthogonal steps on ties, so paths stay on lanes where they can.
+    """
+    path = [goal]
+    r, c = goal
+    while dist[r, c] > 1:
+        d = dist[r, c]
+        r, c = next(q for q in neighbour_cells(r, c, free) if dist[q] == d - 1)
+        path.append((r, c))
+    return path[::-1]
