@@ -50,10 +50,13 @@ class FrontierPlanner:
         self.targets = None
 
     def __call__(self, env: CoverageEnv) -> np.ndarray:
-        known = env.knowledge_map()  # (E, n, H, W) needs nothing more, as each agent knows
+        area = env.instances.area[:, None]
+        if env.config.comm_delay > 0:
+            known = env.knowledge_map()  # (E, n, H, W): each agent's own view
+        else:
+            known = (env.seen_map() | ~env.needed_map())[:, None]  # shared by the team
         unseen = ~known & env.needed_map()[:, None]
-        known_blocked = env.blocked_map()[:, None] & (known | ~env.instances.area[:, None])
-        traversable = ~known_blocked  # (E, n, H, W)
+        traversable = ~(env.blocked_map()[:, None] & (known | ~area))  # unknown: assume free
         self.targets = assign_targets(env, unseen, known, traversable, self.beta)
         return choose_actions(env, target_costs(env, self.targets, traversable), self.rng)
 
@@ -67,9 +70,11 @@ def assign_targets(
 ) -> np.ndarray:
     """Greedy coordinated targets (E, n, 2); an agent with nothing to do gets its own cell.
 
-    unseen, known, traversable: (E, n, H, W) bool, agent i's view of its environment.
+    unseen, known, traversable: (E, n, H, W) bool, agent i's view of its environment, or
+    (E, 1, H, W) when the whole team shares one view (no communication delay).
     """
-    e, n, h, w = unseen.shape
+    e, n, h, w = env.num_envs, env.n, env.h, env.w
+    traversable = np.broadcast_to(traversable, (e, n, h, w))
     pos = env.pos
     src = np.zeros((e, n, h, w), dtype=bool)
     src[np.arange(e)[:, None], np.arange(n)[None, :], pos[..., 0], pos[..., 1]] = True
@@ -112,9 +117,16 @@ def assign_targets(
 
 
 def _gains(unseen: np.ndarray, ks: np.ndarray) -> np.ndarray:
-    """Unseen cells in agent i's own k_i footprint around every cell, (E, n, H, W) int32."""
-    out = np.zeros(unseen.shape, dtype=np.int32)
+    """Unseen cells in agent i's own k_i footprint around every cell, (E, n, H, W) int32.
+
+    unseen: (E, n, H, W), or (E, 1, H, W) shared by the team (one box sum per sensor size).
+    """
+    e, _, h, w = unseen.shape
+    out = np.zeros((e, len(ks), h, w), dtype=np.int32)
     for k in np.unique(ks):
         sel = ks == k
-        out[:, sel] = box_sum(unseen[:, sel], int(k))
+        if unseen.shape[1] == 1:
+            out[:, sel] = box_sum(unseen[:, 0], int(k))[:, None]
+        else:
+            out[:, sel] = box_sum(unseen[:, sel], int(k))
     return out
