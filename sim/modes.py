@@ -90,7 +90,9 @@ class Takeoff(FlightMode):
         v.setpoint = Setpoint(b.east_m, b.north_m, v.takeoff_alt_m, 0.0)
 
     def on_active(self, v: Vehicle, dt_s: float) -> None:
-        if v.armed and abs(v.body.alt_m - v.takeoff_alt_m) <= v.params["NAV_MC_ALT_RAD"]:
+        b = v.body
+        if v.armed and abs(b.alt_m - v.takeoff_alt_m) <= v.params["NAV_MC_ALT_RAD"]:
+            v.reposition_target = (b.east_m, b.north_m, v.takeoff_alt_m)  # hold the takeoff alt
             v.set_mode(Mode.HOLD)
 
 
