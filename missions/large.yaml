@@ -3,8 +3,8 @@ name: valley-search-large
 area:
   polygon: [[46.5000, 7.9000], [46.5030, 7.9170], [46.4935, 7.9200], [46.4905, 7.9035]]
 no_fly:
-  - polygon: [[46.4975, 7.9080], [46.4985, 7.9100], [46.4968, 7.9112], [46.4960, 7.9090]]
-  - polygon: [[46.4930, 7.9150], [46.4938, 7.9165], [46.4926, 7.9170]]
+  - polygon: [[46.4975, 7.9084], [46.4978, 7.9090], [46.4975, 7.9096], [46.4972, 7.9090]]   # a power substation
+  - polygon: [[46.4930, 7.9152], [46.4934, 7.9160], [46.4928, 7.9163]]   # a cable-car pylon
 grid:
   cell_size_m: 10
   heading_deg: auto
@@ -19,6 +19,6 @@ team:
   - {id: uav-5, sensor: {hfov_deg: 100}}
   - {id: uav-6, sensor: {footprint_m: 90}}
 planners: [nrl, lawnmower]
-max_steps: 800
+max_steps: 1500
 factors:
   wind: {speed_m_s: 6, from_deg: 250, turbulence: 0.0}

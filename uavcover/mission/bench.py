@@ -22,8 +22,9 @@ from uavcover.mission.plan import plan_mission
 GOALS_S = {"example": 5.0, "large": 15.0}
 
 
-def bench_plan(missions: list[Path], planners: list[str] | None = None,
-               end_to_end: bool = True) -> dict[str, Any]:
+def bench_plan(
+    missions: list[Path], planners: list[str] | None = None, end_to_end: bool = True
+) -> dict[str, Any]:
     """Per mission file: phase timings (s), total, and the end-to-end wall time."""
     results = []
     for path in missions:
@@ -45,8 +46,16 @@ def bench_plan(missions: list[Path], planners: list[str] | None = None,
                 "in_process_s": round(sum(phases.values()), 4),
             }
             if end_to_end:
-                cmd = [sys.executable, "-c", "from uavcover.cli import main; main()",
-                       "plan", str(path), "--out", str(work / "e2e"), "--quiet"]
+                cmd = [
+                    sys.executable,
+                    "-c",
+                    "from uavcover.cli import main; main()",
+                    "plan",
+                    str(path),
+                    "--out",
+                    str(work / "e2e"),
+                    "--quiet",
+                ]
                 if planners:
                     for p in planners:
                         cmd += ["--planner", p]

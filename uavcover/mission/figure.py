@@ -69,7 +69,8 @@ def plot_coverage(path: str | Path, summary: dict) -> None:
     ax.set_ylabel("covered fraction")
     ax.set_ylim(0, 1.02)
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower right")
+    if summary.get("planners"):
+        ax.legend(loc="lower right")
     title = Path(summary["file"]).name + (" (recovered)" if summary.get("recovered") else "")
     ax.set_title(title)
     fig.tight_layout()

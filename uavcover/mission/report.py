@@ -20,14 +20,16 @@ def comparison_table(result: PlanResult) -> Table:
         title=f"{m.name}: {g.rows} x {g.cols} cells of {g.cell_m:g} m, {len(m.team)} vehicles "
         f"(k = {', '.join(str(k) for k in result.site.sensors)}), {m.speed_m_s:g} m/s",
     )
-    for col in ("planner", "steps to full coverage", "coverage", "path (km)",
-                "mission time (min)", "longest vehicle (min)", "waypoints"):
-        table.add_column(col, justify="left" if col == "planner" else "right")
+    table.caption = (
+        "* flown; steps: to full coverage (> N: not reached in max_steps); km: team path"
+    )
+    for col in ("planner", "steps", "coverage", "km", "time (min)", "longest (min)", "waypoints"):
+        table.add_column(col, justify="left" if col == "planner" else "right", no_wrap=True)
     for i, run in enumerate(result.runs.values()):
         row = run.row()
         steps = row["steps_to_full_coverage"]
         table.add_row(
-            run.name + (" (flown)" if i == 0 else ""),
+            run.name + (" *" if i == 0 else ""),
             str(steps) if steps is not None else f"> {row['steps']}",
             f"{row['coverage']:.3f}",
             f"{row['path_length_km']:.2f}",
@@ -42,5 +44,7 @@ def print_report(result: PlanResult, console: Console | None = None) -> None:
     """Print the table and where the outputs are."""
     console = console or Console()
     console.print(comparison_table(result))
-    console.print(f"wrote {len(result.files)} files to {result.out_dir}/ "
-                  f"(missions: *.plan, *.waypoints; map: plans.png; log: plan.mcap)")
+    console.print(
+        f"wrote {len(result.files)} files to {result.out_dir}/ "
+        f"(missions: *.plan, *.waypoints; map: plans.png; log: plan.mcap)"
+    )
