@@ -202,3 +202,11 @@ def test_lawnmower_flies_a_non_rectangular_area():
     env = CoverageEnv(cfg, 2, MapSpec(area=area))
     ep = rollout(env, get_planner("lawnmower"), 0)
     assert ep.completed.all() and ep.collisions.sum() == 0
+
+
+def test_nrl_agent_that_finished_makes_way_in_a_corridor():
+    # seed 67 of the default task: agent 1 ends its plan on the cell agent 2's plan runs
+    # through; it must step aside instead of blocking the episode to the timeout
+    env = CoverageEnv(TaskConfig(), 1)
+    ep = rollout(env, NRLPlanner(), 67)
+    assert ep.completed.all() and ep.collisions.sum() == 0

@@ -28,7 +28,7 @@ import numpy as np
 
 from uavcover.env.core import CoverageEnv
 from uavcover.planners.grid import UNREACHED, bfs_distance, box_sum
-from uavcover.planners.steer import choose_actions, target_costs
+from uavcover.planners.steer import choose_actions, make_way, target_costs
 
 
 class FrontierPlanner:
@@ -40,7 +40,7 @@ class FrontierPlanner:
     name = "frontier"
     learned = False
 
-    def __init__(self, beta: float = 1.0, seed: int = 0) -> None:
+    def __init__(self, beta: float = 4.0, seed: int = 0) -> None:
         self.beta = float(beta)
         self.seed = seed
         self.targets: np.ndarray | None = None
@@ -58,7 +58,9 @@ class FrontierPlanner:
         unseen = ~known & env.needed_map()[:, None]
         traversable = ~(env.blocked_map()[:, None] & (known | ~area))  # unknown: assume free
         self.targets = assign_targets(env, unseen, known, traversable, self.beta)
-        return choose_actions(env, target_costs(env, self.targets, traversable), self.rng)
+        cost = target_costs(env, self.targets, traversable)
+        make_way(env, cost, self.targets, (self.targets == env.pos).all(axis=-1))
+        return choose_actions(env, cost, self.rng)
 
 
 def assign_targets(

@@ -24,7 +24,7 @@ import numpy as np
 
 from uavcover.env.core import CoverageEnv
 from uavcover.planners.grid import UNREACHED
-from uavcover.planners.steer import PathFollower, choose_actions, target_costs
+from uavcover.planners.steer import PathFollower, choose_actions, make_way, target_costs
 
 
 def plan_strips(
@@ -139,4 +139,5 @@ class LawnmowerPlanner:
             if not lost.any():
                 break
             self.follower.index += lost  # unreachable around what it has sensed: skip it
+        make_way(env, cost, targets, self.follower.finished())
         return choose_actions(env, cost, self.rng)

@@ -46,7 +46,7 @@ from uavcover.planners.grid import (
     path_to,
     window,
 )
-from uavcover.planners.steer import PathFollower, choose_actions, target_costs
+from uavcover.planners.steer import PathFollower, choose_actions, make_way, target_costs
 
 Seeding = Literal["auto", "starts", "kmeans"]
 
@@ -241,8 +241,11 @@ class NRLPlanner:
 
     def __call__(self, env: CoverageEnv) -> np.ndarray:
         self.follower.advance(env.pos)
-        targets = np.where(self.follower.finished()[..., None], env.pos, self.follower.current())
-        return choose_actions(env, target_costs(env, targets, self.free), self.rng)
+        idle = self.follower.finished()
+        targets = np.where(idle[..., None], env.pos, self.follower.current())
+        cost = target_costs(env, targets, self.free)
+        make_way(env, cost, targets, idle)
+        return choose_actions(env, cost, self.rng)
 
     @property
     def regions(self) -> np.ndarray:

@@ -128,3 +128,24 @@ class PathFollower:
     def finished(self) -> np.ndarray:
         """(E, n) bool, the agent has reached (or skipped) all its waypoints."""
         return self.index >= self.length
+
+
+def make_way(env: CoverageEnv, cost: np.ndarray, targets: np.ndarray, idle: np.ndarray) -> None:
+    """Send idle agents that stand on a teammate's target out of the way (edits cost).
+
+    cost: (E, n, 9) from `target_costs`; targets: (E, n, 2); idle: (E, n) bool, agents with
+    nothing left to do. Without this an agent that has finished its plan on a corridor cell
+    would block a teammate whose plan runs through it for the rest of the episode.
+    """
+    n = env.n
+    live = env.active & ~env.done[:, None]
+    on_target = (env.pos[:, :, None, :] == targets[:, None, :, :]).all(axis=-1)  # (E, i, j)
+    on_target &= ~np.eye(n, dtype=bool)[None] & live[:, None, :]
+    blocking = idle & live & on_target.any(axis=2)
+    if not blocking.any():
+        return
+    landing = env.pos[:, :, None, :] + DELTAS[None, None]  # (E, n, 9, 2)
+    wanted = (landing[:, :, :, None, :] == targets[:, None, None, :, :]).all(axis=-1).any(axis=-1)
+    away = 1.0 + 5.0 * wanted
+    away[..., 0] = 20.0
+    cost[blocking] = away[blocking]
