@@ -21,6 +21,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 demo: $(STAMP)
 	$(BIN)/uavcover bench env --envs 64
 	$(BIN)/uavcover eval --planner random --trials 20 --plot logs/demo-paths.png
+	$(BIN)/uavcover plan missions/example.yaml
 
 test: $(STAMP)
 	$(BIN)/ruff check uavcover sim tests

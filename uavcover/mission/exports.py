@@ -222,15 +222,14 @@ def geojson_collection(
             )
         )
     if with_cells:
-        cells = np.argwhere(site.area)
-        rings = site.grid.cell_polygons_geo(cells)
-        coords = [[[[round(lon, 8), round(lat, 8)] for lat, lon in ring]] for ring in rings]
-        blocked = site.obstacles[cells[:, 0], cells[:, 1]]
+        cells = np.argwhere(site.area & ~site.obstacles)
+        rings = np.round(site.grid.cell_polygons_geo(cells)[..., ::-1], 8)  # (N, 5, lon/lat)
+        coords = rings[:, None].tolist()
         feats.append(
             _feature(
                 {
                     "type": "MultiPolygon",
-                    "coordinates": [c for c, b in zip(coords, blocked, strict=True) if not b],
+                    "coordinates": coords,
                 },
                 name="grid cells",
                 kind="grid",
