@@ -129,8 +129,14 @@ def default_planner_factory(mission: Mission) -> PlannerFactory:
         except ImportError as err:
             raise MissionError(f"planners: the planners package is not available ({err})") from None
         try:
-            info = planner_info(name)
-        except ConfigError:
+            try:
+                info = planner_info(name)
+            except ConfigError:
+                # learned planners register themselves when their layer is imported
+                import uavcover.learn  # noqa: F401
+
+                info = planner_info(name)
+        except (ConfigError, ImportError):
             if name == "emac":
                 raise MissionError(
                     "planners: 'emac' (the learned policy) is not available yet in this "
