@@ -176,6 +176,10 @@ def _duration(s: float) -> str:
     return f"{s:.3f}".rstrip("0").rstrip(".") + "s" if s >= 1 else f"{s * 1000:.0f}ms"
 
 
+def _short(value: str, limit: int = 60) -> str:
+    return value if len(value) <= limit else f"{value[: limit - 3]}... ({len(value)} chars)"
+
+
 def format_summary(s: dict[str, Any]) -> str:
     """The summary as `mcap info`-style text, plus the mission outcome."""
     lines = [
@@ -197,7 +201,9 @@ def format_summary(s: dict[str, Any]) -> str:
         lines.append(f"\t{a['name']} ({a['media_type']}, {a['size']} B)")
     lines.append(f"metadata:    {len(s['metadata'])}")
     for m in s["metadata"]:
-        lines.append(f"\t{m['name']}: " + ", ".join(f"{k}={v}" for k, v in m["data"].items()))
+        lines.append(
+            f"\t{m['name']}: " + ", ".join(f"{k}={_short(v)}" for k, v in m["data"].items())
+        )
     if s["planners"]:
         lines.append("mission outcome:")
         for p in s["planners"]:
