@@ -15,8 +15,8 @@ Each step, for every environment of the batch at once:
 4. *Coordination.* Greedily pick the best (agent, frontier) pair over the whole team, then
    discount: the cells in the chosen footprint no longer count as gain for anyone (the
    grid form of Burgard's U_t' -= P(t' visible from t)), and the chosen cell itself is
-   taken. Repeat until every active agent has a target. When an agent has no frontier left
-   (all it can see is claimed), it takes the best unclaimed one ignoring the discount.
+   taken. Repeat until every active agent has a target. A frontier whose gain teammates
+   have all claimed ranks below every unclaimed one, but still beats standing idle.
 5. *Re-plan every step*, so the team reacts to dropout, wind and stale knowledge.
 
 Teammate positions are the true current ones (the env does not expose delayed positions).
@@ -30,17 +30,21 @@ from uavcover.env.core import CoverageEnv
 from uavcover.planners.grid import UNREACHED, bfs_distance, box_sum
 from uavcover.planners.steer import choose_actions, make_way, target_costs
 
+#: Utility offset of frontiers whose whole gain is claimed by teammates' targets.
+_CLAIMED = -1e6
+
 
 class FrontierPlanner:
     """Greedy coordinated frontier assignment, re-planned every step.
 
-    beta: travel cost in cells of gain per step of BFS distance.
+    beta: travel cost in cells of gain per step of BFS distance (3 was best of 1..8 on the
+          default task, co-located starts on 24 x 24, 8 agents on 22 x 22 and a mixed team).
     """
 
     name = "frontier"
     learned = False
 
-    def __init__(self, beta: float = 4.0, seed: int = 0) -> None:
+    def __init__(self, beta: float = 3.0, seed: int = 0) -> None:
         self.beta = float(beta)
         self.seed = seed
         self.targets: np.ndarray | None = None
@@ -95,10 +99,10 @@ def assign_targets(
         if not todo.any():
             break
         gain = _gains(unseen & ~claimed[:, None], ks)
-        # a frontier with only claimed gain still beats standing idle
-        fallback = np.where(base_gain > 0, 1e-3 * base_gain, 0.0)
-        value = np.where(gain > 0, gain.astype(np.float64), fallback)
-        ok = candidate & (value > 0) & ~taken[:, None] & todo[:, :, None, None]
+        # a frontier whose gain teammates have all claimed ranks below every unclaimed one,
+        # but still beats standing idle
+        value = np.where(gain > 0, gain.astype(np.float64), _CLAIMED + base_gain)
+        ok = candidate & (base_gain > 0) & ~taken[:, None] & todo[:, :, None, None]
         util = np.where(ok, value - beta * dist, -np.inf).reshape(e, -1)
         best = util.argmax(axis=1)
         has = np.isfinite(util[env_idx, best])
