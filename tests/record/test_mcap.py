@@ -185,3 +185,39 @@ def test_inspect_refuses_a_non_mcap_file(tmp_path: Path):
     assert result.exit_code == 2
     assert len(result.output.strip().splitlines()) == 1
     assert os.path.exists(f)
+
+
+@pytest.mark.slow
+def test_a_plan_killed_half_way_leaves_a_recoverable_log(tmp_path: Path):
+    import time
+
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "from uavcover.cli import main; main()",
+            "plan",
+            str(ROOT / "missions/large.yaml"),
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        cwd=ROOT,
+    )
+    log = None
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        found = list(tmp_path.glob(".out.partial-*/plan.mcap"))
+        if found and found[0].stat().st_size > 50_000:
+            log = found[0]
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert log is not None, "the run ended before the log grew"
+    assert not out.exists()
+    s = read_summary(log)
+    assert s["recovered"] is True and s["messages"] > 0
+    result = CliRunner().invoke(app, ["inspect", str(log)])
+    assert result.exit_code == 3

@@ -38,6 +38,7 @@ from uavcover.mission.load import Mission
 from uavcover.mission.route import free_path
 from uavcover.mission.safety import check_missions
 from uavcover.mission.site import Site, build_site
+from uavcover.mission.trace import RunRecorder
 
 #: Climb and descent speed assumed for the mission-time estimate (m/s).
 VERTICAL_SPEED_M_S = 2.0
@@ -232,41 +233,59 @@ def plan_mission(
     planner_objs = {name: make(name) for name in names}  # fail on a bad name before any work
     snapshot_every = max(1, math.ceil(mission.max_steps / 50))
     runs: dict[str, PlannerRun] = {}
-    for name, planner in planner_objs.items():
-        t0 = time.perf_counter()
-        env = CoverageEnv(config, num_envs=1, map_spec=spec)
-        episodes, snaps = rollout(env, planner, snapshot_every)
-        runs[name] = PlannerRun(name, episodes, env.needed_map()[0].copy(), snaps)
-        phase(f"plan:{name}", t0)
 
-    t0 = time.perf_counter()
-    for run in runs.values():
-        run.missions = to_missions(mission, site, run.episodes)
-        check_missions(
-            run.name,
-            run.missions,
-            site,
-            run.episodes.trail[0],
-            run.episodes.trail_active[0],
-            mission.min_altitude_m,
-            mission.max_altitude_m,
-            mission.max_items,
-        )
-        _figures(run, mission, site)
-    phase("convert", t0)
-
-    t0 = time.perf_counter()
+    # Everything is written under tmp and renamed at the end; the log is written as the run
+    # goes, so a run killed half-way leaves tmp/plan.mcap for `uavcover inspect` to recover.
     tmp = out_dir.parent / f".{out_dir.name}.partial-{os.getpid()}"
     if tmp.exists():
         shutil.rmtree(tmp)
     tmp.mkdir(parents=True)
+    recorder = None
+    write_s = 0.0
     try:
-        files = write_outputs(tmp, mission, site, runs, config, provenance or {}, start_ns)
+        t0 = time.perf_counter()
+        recorder = RunRecorder(
+            tmp / "plan.mcap", mission, site, names, config, provenance or {}, start_ns
+        )
+        write_s += time.perf_counter() - t0
+        for name, planner in planner_objs.items():
+            t0 = time.perf_counter()
+            env = CoverageEnv(config, num_envs=1, map_spec=spec)
+            episodes, snaps = rollout(env, planner, snapshot_every)
+            runs[name] = PlannerRun(name, episodes, env.needed_map()[0].copy(), snaps)
+            phase(f"plan:{name}", t0)
+            t0 = time.perf_counter()
+            recorder.planner(runs[name])
+            write_s += time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        for run in runs.values():
+            run.missions = to_missions(mission, site, run.episodes)
+            check_missions(
+                run.name,
+                run.missions,
+                site,
+                run.episodes.trail[0],
+                run.episodes.trail_active[0],
+                mission.min_altitude_m,
+                mission.max_altitude_m,
+                mission.max_items,
+            )
+            _figures(run, mission, site)
+        phase("convert", t0)
+
+        t0 = time.perf_counter()
+        recorder.finish(runs)
+        files = [*write_outputs(tmp, mission, site, runs, config), "plan.mcap"]
         if out_dir.exists():
             out_dir.rmdir()
         os.replace(tmp, out_dir)
+        timings["write"] = write_s + time.perf_counter() - t0
+        if on_phase:
+            on_phase("write", timings["write"])
     except BaseException:
+        if recorder is not None:
+            recorder.close()
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    phase("write", t0)
     return PlanResult(mission, site, runs, out_dir, files, timings)

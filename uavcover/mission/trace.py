@@ -10,8 +10,9 @@ Topics:
 All planners start at the run's start time, so a replay shows them side by side. The
 Grid is in frame "map" (local east/north metres around the area centre): its pose is the
 grid's outer corner on the last row, x along the columns, y against the rows; cell values
-are 0 = needs no coverage, 1 = not yet seen, 2 = seen. Messages are written in log-time
-order; the writer flushes every second so a crash loses at most the last one.
+are 0 = needs no coverage, 1 = not yet seen, 2 = seen. Each planner is written as soon as
+its rollout ends and the writer flushes every second, so a crash loses at most the last
+second; /mission/geojson is published at t = 0 without, then again with, the plans.
 """
 
 from __future__ import annotations
@@ -35,76 +36,100 @@ _COV = [0.0] * 9
 _DIAG = math.sqrt(2.0)
 
 
-def record_run(
-    path: Path,
-    mission: Mission,
-    site: Site,
-    runs: dict[str, Any],
-    config: TaskConfig,
-    provenance: dict[str, str],
-    start_ns: int,
-    plans: dict[str, Any],
-) -> None:
-    """Write the planning run's log to path."""
-    from uavcover.mission.write import grid_info
+class RunRecorder:
+    """Records a planning run as it happens: open, one planner at a time, then finish.
 
-    step_ns = round(site.grid.cell_m / mission.speed_m_s * 1e9)
-    with LogWriter(path, profile="uavcover") as log:
-        log.attach("mission.yaml", "application/yaml", mission.text.encode(), start_ns)
-        log.metadata(
+    The log is written while planners run (and flushed every second), so a run killed
+    half-way leaves a log `uavcover inspect` recovers.
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        mission: Mission,
+        site: Site,
+        planners: list[str],
+        config: TaskConfig,
+        provenance: dict[str, str],
+        start_ns: int,
+    ) -> None:
+        from uavcover.mission.write import grid_info
+
+        self.mission, self.site, self.start_ns = mission, site, start_ns
+        self.step_ns = round(site.grid.cell_m / mission.speed_m_s * 1e9)
+        self.last_ns = start_ns
+        self.log = LogWriter(path, profile="uavcover")
+        self.log.attach("mission.yaml", "application/yaml", mission.text.encode(), start_ns)
+        self.log.metadata(
             "uavcover.run",
             {
                 "mission": mission.name,
-                "planners": ",".join(runs),
-                "flown": next(iter(runs)),
+                "planners": ",".join(planners),
+                "flown": planners[0],
                 "seed": "0",
-                "step_s": f"{step_ns / 1e9:g}",
+                "step_s": f"{self.step_ns / 1e9:g}",
                 "grid": json.dumps(grid_info(site)),
                 "task": json.dumps(config.describe()),
             },
         )
-        log.metadata("uavcover.provenance", provenance)
-
-        def say(text: str, t_ns: int, level: str = "info") -> None:
-            log.write(
-                "/log",
-                "foxglove.Log",
-                {
-                    "timestamp": stamp(t_ns),
-                    "level": LOG_LEVEL[level],
-                    "message": text,
-                    "name": "uavcover.plan",
-                    "file": "",
-                    "line": 0,
-                },
-                t_ns,
-            )
-
-        say(
-            f"planning {mission.name}: {site.grid.rows} x {site.grid.cols} cells of "
-            f"{site.grid.cell_m:g} m, {len(mission.team)} vehicles, planners "
-            f"{', '.join(runs)}",
+        self.log.metadata("uavcover.provenance", provenance)
+        g = site.grid
+        self.say(
+            f"planning {mission.name}: {g.rows} x {g.cols} cells of {g.cell_m:g} m, "
+            f"{len(mission.team)} vehicles, planners {', '.join(planners)}",
             start_ns,
         )
-        fc = geojson_collection(site, mission.area, mission.no_fly, plans, with_cells=False)
-        log.write("/mission/geojson", "foxglove.GeoJSON", {"geojson": json.dumps(fc)}, start_ns)
+        self._geojson({})
 
-        streams = [_Stream(name, run, mission, site) for name, run in runs.items()]
-        last = max(s.end for s in streams)
-        for t in range(last + 1):
-            t_ns = start_ns + t * step_ns
-            for s in streams:
-                s.write_step(log, t, t_ns)
-        for s in streams:
-            row = s.run.row()
-            done = row["steps_to_full_coverage"]
-            say(
-                f"{s.name}: coverage {row['coverage']:.3f}, "
-                f"{'full coverage at step ' + str(done) if done is not None else 'not complete'}"
-                f", {row['path_length_km']:.2f} km, {row['waypoints']} waypoints",
-                start_ns + s.end * step_ns,
+    def say(self, text: str, t_ns: int, level: str = "info") -> None:
+        """A foxglove.Log line on /log."""
+        msg = {
+            "timestamp": stamp(t_ns),
+            "level": LOG_LEVEL[level],
+            "message": text,
+            "name": "uavcover.plan",
+            "file": "",
+            "line": 0,
+        }
+        self.log.write("/log", "foxglove.Log", msg, t_ns)
+
+    def _geojson(self, plans: dict[str, Any]) -> None:
+        fc = geojson_collection(
+            self.site, self.mission.area, self.mission.no_fly, plans, with_cells=False
+        )
+        self.log.write(
+            "/mission/geojson", "foxglove.GeoJSON", {"geojson": json.dumps(fc)}, self.start_ns
+        )
+
+    def planner(self, run: Any) -> None:
+        """Write one planner's rollout, step by step, from the run's start time."""
+        s = _Stream(run.name, run, self.mission, self.site)
+        for t in range(s.end + 1):
+            s.write_step(self.log, t, self.start_ns + t * self.step_ns)
+        end_ns = self.start_ns + s.end * self.step_ns
+        self.last_ns = max(self.last_ns, end_ns)
+        done = run.completion_step
+        self.say(
+            f"{run.name}: coverage {run.coverage:.3f}, "
+            + (f"full coverage at step {done}" if done is not None else "not complete"),
+            end_ns,
+        )
+
+    def finish(self, runs: dict[str, Any]) -> None:
+        """Publish the plans (GeoJSON, republished at t = 0), the outcome, and close."""
+        self._geojson({name: run.missions for name, run in runs.items()})
+        for run in runs.values():
+            row = run.row()
+            self.say(
+                f"{run.name}: {row['path_length_km']:.2f} km, {row['waypoints']} waypoints, "
+                f"longest vehicle {row['longest_vehicle_time_s'] / 60:.1f} min",
+                self.last_ns,
             )
-        say("safety check passed for every plan", start_ns + last * step_ns)
+        self.say("safety check passed for every plan", self.last_ns)
+        self.close()
+
+    def close(self) -> None:
+        self.log.close()
 
 
 class _Stream:

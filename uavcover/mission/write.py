@@ -21,7 +21,6 @@ from uavcover.mission.exports import geojson_collection, plan_document, waypoint
 from uavcover.mission.figure import plot_plans
 from uavcover.mission.load import Mission
 from uavcover.mission.site import Site
-from uavcover.mission.trace import record_run
 
 
 def write_outputs(
@@ -30,10 +29,8 @@ def write_outputs(
     site: Site,
     runs: dict[str, Any],
     config: TaskConfig,
-    provenance: dict[str, str],
-    start_ns: int,
 ) -> list[str]:
-    """Write every output file into out; return their paths relative to out."""
+    """Write every output file into out (the log is written by `trace.RunRecorder`)."""
     files: list[str] = []
 
     def put(rel: str, text: str) -> None:
@@ -75,8 +72,6 @@ def write_outputs(
         "planners": [run.row() for run in runs.values()],
     }
     put("summary.json", json.dumps(summary, indent=2))
-    record_run(out / "plan.mcap", mission, site, runs, config, provenance, start_ns, plans)
-    files.append("plan.mcap")
     return files
 
 
