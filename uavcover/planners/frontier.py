@@ -17,7 +17,9 @@ Each step, for every environment of the batch at once:
    grid form of Burgard's U_t' -= P(t' visible from t)), and the chosen cell itself is
    taken. Repeat until every active agent has a target. A frontier whose gain teammates
    have all claimed ranks below every unclaimed one, but still beats standing idle.
-5. *Re-plan every step*, so the team reacts to dropout, wind and stale knowledge.
+5. *Re-plan every step*, so the team reacts to dropout, wind and stale knowledge. Under
+   wind it also shies away from moves a gust could turn into a collision
+   (`steer.add_wind_risk`): it knows the turbulence p, as a mission does.
 
 Teammate positions are the true current ones (the env does not expose delayed positions).
 """
@@ -28,7 +30,7 @@ import numpy as np
 
 from uavcover.env.core import CoverageEnv
 from uavcover.planners.grid import UNREACHED, bfs_distance, box_sum
-from uavcover.planners.steer import choose_actions, make_way, target_costs
+from uavcover.planners.steer import add_wind_risk, choose_actions, make_way, target_costs
 
 #: Utility offset of frontiers whose whole gain is claimed by teammates' targets.
 _CLAIMED = -1e6
@@ -64,6 +66,7 @@ class FrontierPlanner:
         self.targets = assign_targets(env, unseen, known, traversable, self.beta)
         cost = target_costs(env, self.targets, traversable)
         make_way(env, cost, self.targets, (self.targets == env.pos).all(axis=-1))
+        add_wind_risk(env, cost)
         return choose_actions(env, cost, self.rng)
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from uavcover.env.actions import DELTAS, IS_DIAGONAL
+from uavcover.env.actions import DELTAS, IS_DIAGONAL, WIND_NEIGHBOURS
 from uavcover.env.core import CoverageEnv
 from uavcover.planners.grid import UNREACHED, bfs_distance
 
@@ -149,3 +149,28 @@ def make_way(env: CoverageEnv, cost: np.ndarray, targets: np.ndarray, idle: np.n
     away = 1.0 + 5.0 * wanted
     away[..., 0] = 20.0
     cost[blocking] = away[blocking]
+
+
+#: Largest cost a gust risk adds to a move: a risky step towards the target still beats
+#: waiting (STAY_PENALTY), but a safe step of equal length, or a one-step detour, wins.
+WIND_RISK_CAP = 1.4
+
+
+def add_wind_risk(env: CoverageEnv, cost: np.ndarray) -> None:
+    """Make moves a gust could turn into a collision dearer (edits cost (E, n, 9)).
+
+    With wind p a move becomes one of its two neighbouring directions with p / 2 each;
+    if that direction is a certain collision (`action_mask`) the agent would be lost in the
+    evaluation task. The added cost is 14 per unit of that probability, capped.
+    """
+    p = env.config.wind
+    if p <= 0:
+        return
+    bad = ~env.action_mask()  # (E, n, 9)
+    risk = (
+        0.5
+        * p
+        * (bad[..., WIND_NEIGHBOURS[:, 0]].astype(np.float64) + bad[..., WIND_NEIGHBOURS[:, 1]])
+    )
+    risk[..., 0] = 0.0
+    cost += np.minimum(14.0 * risk, WIND_RISK_CAP)
