@@ -102,6 +102,12 @@ CASES = [
         "no-fly",
     ),
     (
+        "grid too fine",
+        _sub("cell_size_m: 40", "cell_size_m: 0.5"),
+        "7 grid.cell_size_m",
+        "use a cell size of at least",
+    ),
+    (
         "missing geojson",
         _sub(f"polygon: {AREA}", "geojson: nowhere.geojson"),
         "3 area.geojson",

@@ -8,6 +8,7 @@ every key and list item; pydantic's error location is walked through that tree.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,6 +28,8 @@ from uavcover.mission.schema import PLANNER_NAMES, MissionSpec, PolygonSpec
 
 #: Launch points farther than this from the area are refused (the local frame stays exact).
 MAX_LAUNCH_DISTANCE_M = 10_000.0
+#: Grid side limit (cells): the coverage environment's arrays stay small enough to plan on.
+MAX_GRID_SIDE = 2048
 
 
 @dataclass(frozen=True)
@@ -181,7 +184,16 @@ def _plain(node: Any) -> Any:
 def _check(spec: MissionSpec, where: _Locator, base_dir: Path, text: str, path: str) -> Mission:
     area = _polygon(spec.area, ("area",), where, base_dir)
     frame = LocalFrame(area.centroid.y, area.centroid.x)
-    area_m2 = _local_area(area, frame)
+    local = _to_local(area, frame)
+    area_m2 = float(local.area)
+    x0, y0, x1, y1 = local.bounds
+    side = math.hypot(x1 - x0, y1 - y0) / spec.grid.cell_size_m  # any rotation fits in this
+    if side > MAX_GRID_SIDE:
+        raise where.error(
+            ("grid", "cell_size_m"),
+            f"the area spans up to {side:.0f} cells of {spec.grid.cell_size_m:g} m; use a cell "
+            f"size of at least {math.ceil(math.hypot(x1 - x0, y1 - y0) / MAX_GRID_SIDE)} m",
+        )
     if area_m2 < spec.grid.cell_size_m**2:
         raise where.error(
             ("area",),
@@ -274,10 +286,6 @@ def _to_local(geom: BaseGeometry, frame: LocalFrame) -> BaseGeometry:
         return np.stack([e, n], axis=1)
 
     return shapely.transform(geom, fn)
-
-
-def _local_area(geom: BaseGeometry, frame: LocalFrame) -> float:
-    return float(_to_local(geom, frame).area)
 
 
 def _polygon(spec: PolygonSpec, loc: tuple[Any, ...], where: _Locator, base_dir: Path):
