@@ -210,3 +210,16 @@ def test_nrl_agent_that_finished_makes_way_in_a_corridor():
     env = CoverageEnv(TaskConfig(), 1)
     ep = rollout(env, NRLPlanner(), 67)
     assert ep.completed.all() and ep.collisions.sum() == 0
+
+
+def test_wind_risk_makes_moves_along_an_edge_dearer():
+    from uavcover.planners.steer import add_wind_risk
+
+    cfg = TaskConfig(size=5, agents=1, sensors=(3,), wind=0.2, far_field=4)
+    env = CoverageEnv(cfg, 1, MapSpec(obstacles=np.zeros((5, 5), bool), starts=np.array([[0, 2]])))
+    env.reset(0)
+    cost = np.zeros((1, 1, 9))
+    add_wind_risk(env, cost)
+    # E along the north edge can be blown NE (off the map); S can only become SE or SW
+    assert cost[0, 0, 3] > 0 and cost[0, 0, 7] > 0
+    assert cost[0, 0, 5] == 0 and cost[0, 0, 0] == 0

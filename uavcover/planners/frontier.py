@@ -119,9 +119,12 @@ def assign_targets(
         taken[envs, row, col] = True
         for k in np.unique(ks[agent]):
             sel = ks[agent] == k
-            r = int(k) // 2
-            for ee, rr, cc in zip(envs[sel], row[sel], col[sel], strict=True):
-                claimed[ee, max(rr - r, 0) : rr + r + 1, max(cc - r, 0) : cc + r + 1] = True
+            off = np.arange(-(int(k) // 2), int(k) // 2 + 1)
+            rr = (row[sel, None, None] + off[None, :, None]).repeat(len(off), axis=2)
+            cc = (col[sel, None, None] + off[None, None, :]).repeat(len(off), axis=1)
+            ee = np.broadcast_to(envs[sel, None, None], rr.shape)
+            inside = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
+            claimed[ee[inside], rr[inside], cc[inside]] = True
     return targets
 
 
