@@ -29,7 +29,7 @@ from uavcover.mission.schema import PLANNER_NAMES, MissionSpec, PolygonSpec
 #: Launch points farther than this from the area are refused (the local frame stays exact).
 MAX_LAUNCH_DISTANCE_M = 10_000.0
 #: Grid side limit (cells): the coverage environment's arrays stay small enough to plan on.
-MAX_GRID_SIDE = 2048
+MAX_GRID_SIDE = 1024
 
 
 @dataclass(frozen=True)
