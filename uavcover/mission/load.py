@@ -252,7 +252,7 @@ def _check(spec: MissionSpec, where: _Locator, base_dir: Path, text: str, path: 
         home=tuple(spec.home),
         team=tuple(team),
         planners=tuple(spec.planners),
-        policy=spec.policy,
+        policy=_policy(spec.policy, base_dir),
         max_steps=spec.max_steps,
         wind_speed_m_s=spec.factors.wind.speed_m_s,
         wind_from_deg=spec.factors.wind.from_deg,
@@ -265,6 +265,13 @@ def _check(spec: MissionSpec, where: _Locator, base_dir: Path, text: str, path: 
         max_altitude_m=lim.max_altitude_m,
         max_items=lim.max_items,
     )
+
+
+def _policy(policy: str, base_dir: Path) -> str:
+    """ "builtin", or a checkpoint path resolved against the mission file's folder."""
+    if policy == "builtin" or Path(policy).is_absolute():
+        return policy
+    return str(base_dir / policy)
 
 
 def _check_launch(launch, area, no_fly, frame, where, loc) -> None:

@@ -144,8 +144,15 @@ def default_planner_factory(mission: Mission) -> PlannerFactory:
                     "build; plan with the classical ones meanwhile, e.g. planners: [nrl]"
                 ) from None
             raise MissionError(f"planners: unknown planner {name!r}") from None
-        options = {"policy": mission.policy} if info.learned else {}
-        return get_planner(name, **options)
+        if not info.learned:
+            return get_planner(name)
+        try:
+            return get_planner(name, policy=mission.policy)
+        except ConfigError as err:
+            raise MissionError(
+                f"policy: {name} cannot load {mission.policy!r} ({err}); set policy: to a "
+                "checkpoint written by `uavcover train`, or plan with planners: [nrl]"
+            ) from None
 
     return make
 
