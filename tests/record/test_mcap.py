@@ -221,3 +221,32 @@ def test_a_plan_killed_half_way_leaves_a_recoverable_log(tmp_path: Path):
     assert s["recovered"] is True and s["messages"] > 0
     result = CliRunner().invoke(app, ["inspect", str(log)])
     assert result.exit_code == 3
+
+
+def test_coverage_grid_is_geo_referenced_like_the_grid_frame(planned: Path):
+    import math
+
+    import numpy as np
+
+    from uavcover.mission.site import build_site
+
+    site = build_site(parse_mission(SMALL))
+    g = site.grid
+    with open(planned / "plan.mcap", "rb") as f:
+        msgs = [
+            json.loads(m.data)
+            for _, _, m in make_reader(f).iter_messages(topics=["/plan/walk/coverage"])
+        ]
+    first, last = msgs[0], msgs[-1]
+    assert first["column_count"] == g.cols and first["cell_size"] == {"x": g.cell_m, "y": g.cell_m}
+    e, n = g.grid_to_local(g.rows, 0)
+    assert first["pose"]["position"]["x"] == pytest.approx(float(e))
+    assert first["pose"]["position"]["y"] == pytest.approx(float(n))
+    q = first["pose"]["orientation"]
+    yaw = 2 * math.atan2(q["z"], q["w"])
+    assert math.degrees(yaw) == pytest.approx(-g.heading_deg)
+    # Foxglove row 0 is our last row: the flipped values lie on the area mask
+    values = np.frombuffer(base64.b64decode(last["data"]), np.uint8).reshape(g.rows, g.cols)
+    ours = values[::-1]
+    assert np.all(site.area[ours > 0])
+    assert (ours == 2).sum() > (np.frombuffer(base64.b64decode(first["data"]), np.uint8) == 2).sum()
