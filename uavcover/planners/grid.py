@@ -3,8 +3,9 @@
 Moves follow the environment's rule (`uavcover.env.core`): 8-connected unit moves, and a
 diagonal move needs both orthogonal neighbours it passes free (no corner cutting). So a BFS
 here gives exactly the number of steps an agent needs. All maps are (B, H, W) batches of
-bool grids; BFS runs one numpy dilation per distance level over the whole batch, with no
-Python loop over cells.
+bool grids. BFS is a compiled queue BFS (numba, O(cells) per item); the pure-numpy one
+(one dilation per distance level over the whole batch) is the fallback and the reference
+the tests compare it with.
 """
 
 from __future__ import annotations
@@ -25,6 +26,28 @@ def bfs_distance(
     until: np.ndarray | None = None,
 ) -> np.ndarray:
     """Steps from the nearest source to every cell, (B, H, W) int32 (UNREACHED if none).
+
+    free:    (B, H, W) bool, cells an agent may stand on (sources outside it still start).
+    sources: (B, H, W) bool, distance-0 cells.
+    stop_at, until: hints that the caller needs only part of the field (see `_bfs_numpy`);
+             the compiled BFS is cheap enough to ignore them and always fill the whole field.
+    """
+    free = np.ascontiguousarray(free, dtype=bool)
+    sources = np.ascontiguousarray(sources, dtype=bool)
+    if _bfs_kernel is None:
+        return _bfs_numpy(free, sources, stop_at, until)
+    dist = np.full(free.shape, UNREACHED, dtype=np.int32)
+    _bfs_kernel(free, sources, dist, np.int32(UNREACHED))
+    return dist
+
+
+def _bfs_numpy(
+    free: np.ndarray,
+    sources: np.ndarray,
+    stop_at: np.ndarray | None = None,
+    until: np.ndarray | None = None,
+) -> np.ndarray:
+    """The array BFS: one dilation per distance level over the whole batch, no cell loop.
 
     free:    (B, H, W) bool, cells an agent may stand on (sources outside it still start).
     sources: (B, H, W) bool, distance-0 cells.
@@ -134,3 +157,49 @@ def path_to(dist: np.ndarray, free: np.ndarray, goal: tuple[int, int]) -> list[t
         r, c = next(q for q in neighbour_cells(r, c, free) if dist[q] == d - 1)
         path.append((r, c))
     return path[::-1]
+
+
+_DR = np.array([d[0] for d in _ORTHO + _DIAG], dtype=np.int64)
+_DC = np.array([d[1] for d in _ORTHO + _DIAG], dtype=np.int64)
+
+
+def _bfs_compiled(free, sources, dist, unreached):  # pragma: no cover - compiled by numba
+    b_n, h, w = free.shape
+    queue = np.empty(h * w, dtype=np.int64)
+    for b in range(b_n):
+        head = 0
+        tail = 0
+        for r in range(h):
+            for c in range(w):
+                if sources[b, r, c]:
+                    dist[b, r, c] = 0
+                    queue[tail] = r * w + c
+                    tail += 1
+        while head < tail:
+            cur = queue[head]
+            head += 1
+            r = cur // w
+            c = cur % w
+            d = dist[b, r, c] + 1
+            for m in range(8):
+                dr = _DR[m]
+                dc = _DC[m]
+                rr = r + dr
+                cc = c + dc
+                if rr < 0 or rr >= h or cc < 0 or cc >= w:
+                    continue
+                if not free[b, rr, cc] or dist[b, rr, cc] != unreached:
+                    continue
+                if dr != 0 and dc != 0 and not (free[b, r + dr, c] and free[b, r, c + dc]):
+                    continue
+                dist[b, rr, cc] = d
+                queue[tail] = rr * w + cc
+                tail += 1
+
+
+try:
+    from numba import njit
+except ImportError:  # pragma: no cover - numba is a dependency; the numpy BFS still works
+    _bfs_kernel = None
+else:
+    _bfs_kernel = njit(cache=True, nogil=True)(_bfs_compiled)
