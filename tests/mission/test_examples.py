@@ -82,7 +82,7 @@ def test_large_example_plans_inside_the_area_and_outside_the_zones(tmp_path: Pat
 
 def test_a_failed_safety_check_writes_nothing(small_file: Path, tmp_path: Path):
     small_file.write_text(small_file.read_text().replace("altitude_m: 60", "altitude_m: 150"))
-    out = tmp_path / "out"
+    out = tmp_path / "new" / "folders" / "out"
     result = CliRunner().invoke(app, ["plan", str(small_file), "--out", str(out)])
     assert result.exit_code == 2, result.output
     assert "altitude 150 m is outside the limits" in result.output

@@ -17,6 +17,7 @@ start plus steps times that.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import shutil
@@ -246,6 +247,7 @@ def plan_mission(
     tmp = out_dir.parent / f".{out_dir.name}.partial-{os.getpid()}"
     if tmp.exists():
         shutil.rmtree(tmp)
+    made = [p for p in reversed(out_dir.parents) if not p.exists()]  # outermost first
     tmp.mkdir(parents=True)
     recorder = None
     write_s = 0.0
@@ -294,5 +296,8 @@ def plan_mission(
         if recorder is not None:
             recorder.close()
         shutil.rmtree(tmp, ignore_errors=True)
+        for p in reversed(made):  # folders this run created for --out, innermost first
+            with contextlib.suppress(OSError):
+                p.rmdir()
         raise
     return PlanResult(mission, site, runs, out_dir, files, timings)
