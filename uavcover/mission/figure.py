@@ -26,13 +26,11 @@ def plot_plans(
     path: str | Path, site: Site, plans: Mapping[str, Sequence[VehicleMission]], title: str
 ) -> None:
     """Write the side-by-side map (local east/north metres around the area centre) to path."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: no GUI backend, faster start-up
 
     n = max(1, len(plans))
-    fig, axes = plt.subplots(1, n, figsize=(5 * n, 5), squeeze=False)
+    fig = Figure(figsize=(5 * n, 5))
+    axes = fig.subplots(1, n, squeeze=False)
     for ax, (planner, missions) in zip(axes[0], plans.items(), strict=False):
         _outline(ax, site.area_local, facecolor="#dbe9f6", edgecolor="#1f77b4", lw=1.5)
         for z in site.no_fly_local:
@@ -49,19 +47,16 @@ def plot_plans(
         ax.set_ylabel("north (m)")
         ax.legend(loc="best", fontsize=7)
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.16 / n, right=1 - 0.02 / n, bottom=0.1, top=0.88, wspace=0.3)
     fig.savefig(path, dpi=100)
-    plt.close(fig)
 
 
 def plot_coverage(path: str | Path, summary: dict) -> None:
     """Coverage over steps per planner, from a log summary (`uavcover inspect --plot`)."""
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig = Figure(figsize=(6, 4))
+    ax = fig.subplots()
     for p in summary.get("planners", []):
         curve = np.asarray(p["coverage_curve"], dtype=float).reshape(-1, 2)
         ax.plot(curve[:, 0], curve[:, 1], label=p["name"])
@@ -73,6 +68,5 @@ def plot_coverage(path: str | Path, summary: dict) -> None:
         ax.legend(loc="lower right")
     title = Path(summary["file"]).name + (" (recovered)" if summary.get("recovered") else "")
     ax.set_title(title)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.12, right=0.97, bottom=0.13, top=0.9)
     fig.savefig(path, dpi=100)
-    plt.close(fig)
