@@ -75,12 +75,13 @@ def bench_sim(vehicles: int = 8, sim_seconds: float = 300.0, telemetry_hz: float
                 received_bytes += len(data)
         wall_s = time.perf_counter() - wall0
         cpu_s = time.process_time() - cpu0
-        sent = sum(v.codec.encoder.total_packets_sent or 0 for v in sim.vehicles)
         reached = sum(len(v.reached) for v in sim.vehicles)
         airborne = sum(not v.body.on_ground for v in sim.vehicles)
     sink.close()
     return {
         "realtime_factor": sim_seconds / wall_s,
+        # the same per CPU second of this process: less sensitive to a busy machine
+        "cpu_realtime_factor": sim_seconds / max(cpu_s, 1e-9),
         "vehicles": vehicles,
         "telemetry_hz": telemetry_hz,
         "sim_seconds": sim_seconds,
@@ -91,7 +92,6 @@ def bench_sim(vehicles: int = 8, sim_seconds: float = 300.0, telemetry_hz: float
         "datagrams_per_wall_second": received / wall_s,
         "items_reached": reached,
         "airborne_at_end": airborne,
-        "sent_packets_counter": sent,
         "signed": signing_key is not None,
     }
 
@@ -103,7 +103,8 @@ def print_report(result: dict) -> None:
           f"{' (signed)' if result['signed'] else ''}")
     print(f"  wall time          {result['wall_seconds']:.2f} s "
           f"(cpu {result['cpu_seconds']:.2f} s, one thread)")
-    print(f"  real-time factor   {result['realtime_factor']:.1f}x  (goal: >= 50x for 8 vehicles)")
+    print(f"  real-time factor   {result['realtime_factor']:.1f}x wall, "
+          f"{result['cpu_realtime_factor']:.1f}x per cpu second (goal: >= 50x for 8 vehicles)")
     print(f"  datagrams received {result['datagrams_received']} "
           f"({result['datagrams_per_wall_second']:.0f}/s wall)")
     print(f"  mission items reached {result['items_reached']}, "

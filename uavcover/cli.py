@@ -276,6 +276,70 @@ def eval_(
         typer.echo(f"paths of trial 0: {plot}")
 
 
+@app.command("sim")
+def sim_(
+    vehicles: Annotated[int, typer.Option(help="Number of vehicles; vehicle i has sysid i+1.")] = 1,
+    home: Annotated[
+        str | None, typer.Option(metavar="LAT,LON,ALT", help="Home of vehicle 1 (ALT AMSL, m).")
+    ] = None,
+    spacing_m: Annotated[float, typer.Option(help="Vehicle i starts i*D m east of home.")] = 5.0,
+    speedup: Annotated[float, typer.Option(help="Simulated seconds per wall second.")] = 1.0,
+    wind_speed: Annotated[float, typer.Option(metavar="M_S", help="Mean wind speed.")] = 0.0,
+    wind_from: Annotated[
+        float, typer.Option(metavar="DEG", help="Direction the wind blows from.")
+    ] = 270.0,
+    turbulence: Annotated[float, typer.Option(help="Gust sigma / mean wind speed.")] = 0.0,
+    seed: Annotated[int, typer.Option(help="Seed of the turbulence and packet loss.")] = 0,
+    signing_key: Annotated[
+        str | None, typer.Option(metavar="HEX", help="MAVLink 2 signing key (64 hex digits).")
+    ] = None,
+    bind: Annotated[str, typer.Option(help="Address the vehicles bind.")] = "127.0.0.1",
+    link_loss_s: Annotated[
+        float | None, typer.Option(help="RTL after this long without a GCS heartbeat.")
+    ] = None,
+    packet_loss: Annotated[float, typer.Option(help="Injected datagram loss, 0..1.")] = 0.0,
+) -> None:
+    """Run the built-in MAVLink vehicle simulator (PX4 SITL ports) until Ctrl-C."""
+    from sim.launch import config_from_options, run_until_interrupted
+
+    try:
+        config = config_from_options(
+            vehicles=vehicles, home=home, spacing_m=spacing_m, speedup=speedup,
+            wind_speed_m_s=wind_speed, wind_from_deg=wind_from, turbulence=turbulence,
+            seed=seed, signing_key=signing_key, bind=bind, link_loss_s=link_loss_s,
+            packet_loss=packet_loss)
+        run_until_interrupted(config, echo=typer.echo)
+    except ValueError as err:
+        _fail(str(err))
+    except OSError as err:
+        _fail(f"--bind/ports: cannot open the vehicles' UDP ports on {bind} ({err.strerror})")
+
+
+@bench_app.command("sim")
+def bench_sim(
+    vehicles: Annotated[int, typer.Option(help="Vehicles flying missions at once.")] = 8,
+    seconds: Annotated[float, typer.Option(help="Simulated seconds to run.")] = 300.0,
+    telemetry_hz: Annotated[float, typer.Option(help="Position/attitude stream rate.")] = 10.0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Fly missions with full telemetry on one thread; print the real-time factor."""
+    from sim.bench import bench_sim as run
+    from sim.bench import print_report
+
+    if not 1 <= vehicles <= 250:
+        _fail(f"--vehicles: {vehicles} is not in 1..250")
+    if not 1.0 <= seconds <= 36000.0:
+        _fail(f"--seconds: {seconds} is not in 1..36000")
+    try:
+        result = run(vehicles=vehicles, sim_seconds=seconds, telemetry_hz=telemetry_hz)
+    except ValueError as err:
+        _fail(str(err))
+        return
+    if as_json:
+        typer.echo(json.dumps(result))
+    else:
+        print_report(result)
+
 def main() -> None:
     """Console-script entry point."""
     try:

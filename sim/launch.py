@@ -1,0 +1,89 @@
+"""What `uavcover sim` needs beyond the server: option parsing and running until Ctrl-C."""
+
+from __future__ import annotations
+
+import math
+import signal
+import threading
+import time
+from collections.abc import Callable
+
+from sim.config import FaultConfig, SimConfig, WindConfig
+from sim.server import Simulator
+
+__all__ = ["config_from_options", "parse_home", "parse_signing_key", "run_until_interrupted"]
+
+
+def parse_home(text: str) -> tuple[float, float, float]:
+    """'LAT,LON[,ALT]' -> (lat_deg, lon_deg, alt_amsl_m); ValueError names what is wrong."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) not in (2, 3):
+        raise ValueError(f"--home: {text!r} is not LAT,LON or LAT,LON,ALT "
+                         "(e.g. 47.3977,8.5456,488)")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise ValueError(f"--home: {text!r} has a part that is not a number") from None
+    if not all(math.isfinite(x) for x in values):
+        raise ValueError(f"--home: {text!r} must be finite numbers")
+    lat, lon = values[0], values[1]
+    if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+        raise ValueError(f"--home: latitude {lat} / longitude {lon} out of range")
+    return lat, lon, values[2] if len(values) == 3 else 0.0
+
+
+def parse_signing_key(text: str) -> bytes:
+    """64 hex digits -> the 32-byte MAVLink 2 signing key."""
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        raise ValueError("--signing-key: not hexadecimal (give 64 hex digits)") from None
+    if len(key) != 32:
+        raise ValueError(f"--signing-key: {len(key)} bytes; a key is 32 bytes (64 hex digits)")
+    return key
+
+
+def config_from_options(vehicles: int = 1, home: str | None = None, spacing_m: float = 5.0,
+                        speedup: float = 1.0, wind_speed_m_s: float = 0.0,
+                        wind_from_deg: float = 270.0, turbulence: float = 0.0, seed: int = 0,
+                        signing_key: str | None = None, bind: str = "127.0.0.1",
+                        link_loss_s: float | None = None,
+                        packet_loss: float = 0.0) -> SimConfig:
+    """A validated `SimConfig` from command-line values; ValueError with a one-line reason."""
+    kwargs = {}
+    if home is not None:
+        lat, lon, alt = parse_home(home)
+        kwargs.update(home_lat_deg=lat, home_lon_deg=lon, home_alt_amsl_m=alt)
+    if not math.isfinite(spacing_m) or spacing_m < 0:
+        raise ValueError(f"--spacing-m: {spacing_m} must be >= 0")
+    if not math.isfinite(wind_from_deg):
+        raise ValueError(f"--wind-from: {wind_from_deg} is not a direction in degrees")
+    if link_loss_s is not None and not (math.isfinite(link_loss_s) and link_loss_s > 0):
+        raise ValueError(f"--link-loss-s: {link_loss_s} must be a positive number of seconds")
+    return SimConfig(
+        vehicles=vehicles, spacing_m=spacing_m, speedup=speedup, seed=seed, bind_host=bind,
+        wind=WindConfig(speed_m_s=wind_speed_m_s, from_deg=wind_from_deg, turbulence=turbulence),
+        faults=FaultConfig(link_loss_timeout_s=link_loss_s, packet_loss=packet_loss),
+        signing_key=parse_signing_key(signing_key) if signing_key else None, **kwargs)
+
+
+def run_until_interrupted(config: SimConfig, echo: Callable[[str], None] = print,
+                          duration_s: float | None = None) -> None:
+    """Start the vehicles, print one line each, run until Ctrl-C (or `duration_s` wall s).
+
+    OSError (a port already in use) propagates before anything runs. SIGTERM stops it
+    like Ctrl-C does, so that service managers and scripts end it cleanly.
+    """
+    stop = threading.Event()
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, lambda signum, frame: stop.set())
+    with Simulator(config) as sim:
+        for endpoint in sim.endpoints:
+            echo(endpoint.describe())
+        echo(f"running at {config.speedup:g}x real time; Ctrl-C stops")
+        t_end = None if duration_s is None else time.monotonic() + duration_s
+        try:
+            while not stop.is_set() and (t_end is None or time.monotonic() < t_end):
+                stop.wait(0.2)
+        except KeyboardInterrupt:
+            pass

@@ -1,0 +1,76 @@
+"""`uavcover sim` and `uavcover bench sim`: thin commands, one-line errors with exit 2."""
+
+from __future__ import annotations
+
+import json
+import socket
+
+import pytest
+from typer.testing import CliRunner
+
+from sim import PortPlan, SimConfig
+from sim.launch import config_from_options, parse_home, run_until_interrupted
+from uavcover.cli import app
+
+runner = CliRunner()
+
+
+def test_bench_sim_json_has_the_figures() -> None:
+    result = runner.invoke(app, ["bench", "sim", "--vehicles", "2", "--seconds", "20", "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    assert data["vehicles"] == 2 and data["realtime_factor"] > 1.0
+    assert data["datagrams_received"] > 2 * 20 * 20  # at least the two 10 Hz streams
+
+
+@pytest.mark.parametrize("args, field", [
+    (["--home", "47.3,abc"], "--home"),
+    (["--home", "95,8,400"], "--home"),
+    (["--home", "1,2,3,4"], "--home"),
+    (["--signing-key", "xyz"], "--signing-key"),
+    (["--signing-key", "00ff"], "--signing-key"),
+    (["--speedup", "0"], "speedup"),
+    (["--vehicles", "0"], "vehicles"),
+    (["--turbulence", "5"], "turbulence"),
+    (["--wind-speed", "-3"], "wind speed"),
+    (["--packet-loss", "1.5"], "packet loss"),
+    (["--spacing-m", "-1"], "--spacing-m"),
+])
+def test_sim_bad_input_is_one_line_and_exit_2(args: list[str], field: str) -> None:
+    result = runner.invoke(app, ["sim", *args])
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and field in lines[0]
+
+
+def test_sim_refuses_ports_in_use_with_exit_2() -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as busy:
+        busy.bind(("127.0.0.1", 0))
+        result = runner.invoke(app, ["sim", "--bind", "256.1.1.1"])
+    assert result.exit_code == 2
+    assert result.output.startswith("error: --bind")
+
+
+def test_bench_sim_bad_input() -> None:
+    result = runner.invoke(app, ["bench", "sim", "--vehicles", "0"])
+    assert result.exit_code == 2 and "--vehicles" in result.output
+
+
+def test_options_become_a_config() -> None:
+    cfg = config_from_options(vehicles=3, home="47.1,8.2,500", speedup=4, wind_speed_m_s=5,
+                              wind_from_deg=90, turbulence=0.2, seed=9,
+                              signing_key="ab" * 32, link_loss_s=7)
+    assert (cfg.home_lat_deg, cfg.home_lon_deg, cfg.home_alt_amsl_m) == (47.1, 8.2, 500.0)
+    assert cfg.wind.speed_m_s == 5 and cfg.wind.from_deg == 90 and cfg.signing_key == b"\xab" * 32
+    assert cfg.faults.link_loss_timeout_s == 7 and cfg.vehicles == 3
+    assert parse_home("1.5,2.5") == (1.5, 2.5, 0.0)
+
+
+def test_run_prints_one_line_per_vehicle() -> None:
+    lines: list[str] = []
+    cfg = SimConfig(vehicles=3, ports=PortPlan(offboard_bind_base=0, offboard_remote_base=None,
+                                               gcs_bind_base=0, gcs_remote_port=None))
+    run_until_interrupted(cfg, echo=lines.append, duration_s=0.3)
+    vehicle_lines = [line for line in lines if line.startswith("vehicle")]
+    assert [line.split()[2] for line in vehicle_lines] == ["1:", "2:", "3:"]
+    assert all("udp" in line for line in vehicle_lines)
