@@ -11,7 +11,8 @@ from collections.abc import Callable
 from sim.config import FaultConfig, SimConfig, WindConfig
 from sim.server import Simulator
 
-__all__ = ["config_from_options", "parse_home", "parse_signing_key", "run_until_interrupted"]
+__all__ = ["config_from_options", "parse_home", "parse_kill", "parse_signing_key",
+           "run_until_interrupted"]
 
 
 def parse_home(text: str) -> tuple[float, float, float]:
@@ -32,6 +33,22 @@ def parse_home(text: str) -> tuple[float, float, float]:
     return lat, lon, values[2] if len(values) == 3 else 0.0
 
 
+def parse_kill(texts: list[str], vehicles: int) -> dict[int, float]:
+    """['SYSID@SECONDS', ...] -> {vehicle index: simulated time it dies}."""
+    out: dict[int, float] = {}
+    for text in texts:
+        sysid, sep, at = text.partition("@")
+        try:
+            index, t_s = int(sysid) - 1, float(at)
+        except ValueError:
+            raise ValueError(f"--kill: {text!r} is not SYSID@SECONDS (e.g. 2@30)") from None
+        if not sep or not 0 <= index < vehicles or not (math.isfinite(t_s) and t_s >= 0):
+            raise ValueError(f"--kill: {text!r} needs a system id in 1..{vehicles} and a time "
+                             ">= 0 s (e.g. 2@30)")
+        out[index] = t_s
+    return out
+
+
 def parse_signing_key(text: str) -> bytes:
     """64 hex digits -> the 32-byte MAVLink 2 signing key."""
     try:
@@ -48,7 +65,7 @@ def config_from_options(vehicles: int = 1, home: str | None = None, spacing_m: f
                         wind_from_deg: float = 270.0, turbulence: float = 0.0, seed: int = 0,
                         signing_key: str | None = None, bind: str = "127.0.0.1",
                         link_loss_s: float | None = None,
-                        packet_loss: float = 0.0) -> SimConfig:
+                        packet_loss: float = 0.0, kill: list[str] | None = None) -> SimConfig:
     """A validated `SimConfig` from command-line values; ValueError with a one-line reason."""
     kwargs = {}
     if home is not None:
@@ -63,7 +80,8 @@ def config_from_options(vehicles: int = 1, home: str | None = None, spacing_m: f
     return SimConfig(
         vehicles=vehicles, spacing_m=spacing_m, speedup=speedup, seed=seed, bind_host=bind,
         wind=WindConfig(speed_m_s=wind_speed_m_s, from_deg=wind_from_deg, turbulence=turbulence),
-        faults=FaultConfig(link_loss_timeout_s=link_loss_s, packet_loss=packet_loss),
+        faults=FaultConfig(link_loss_timeout_s=link_loss_s, packet_loss=packet_loss,
+                           kill_at_s=parse_kill(kill or [], vehicles)),
         signing_key=parse_signing_key(signing_key) if signing_key else None, **kwargs)
 
 

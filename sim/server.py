@@ -152,6 +152,11 @@ class Simulator:
             return self.sim_time_s
         return time.monotonic() - self._wall0
 
+    def kill(self, index: int) -> None:
+        """Fault on demand: vehicle `index` dies now (no heartbeat, no answers)."""
+        with self._lock:
+            self.vehicles[index].kill()
+
     # -- time --------------------------------------------------------------------------
 
     def advance(self, seconds: float) -> None:

@@ -173,6 +173,8 @@ class StreamScheduler:
         """SET_MESSAGE_INTERVAL semantics: -1 off, 0 default, else microseconds."""
         if msg_id not in BUILDERS:
             return False
+        if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT and not 0 <= interval_us <= 1_000_000:
+            return False  # nothing received may slow the heartbeat below 1 Hz or stop it
         if interval_us < 0:
             self._interval_s.pop(msg_id, None)
             self._due_s.pop(msg_id, None)

@@ -298,6 +298,10 @@ def sim_(
         float | None, typer.Option(help="RTL after this long without a GCS heartbeat.")
     ] = None,
     packet_loss: Annotated[float, typer.Option(help="Injected datagram loss, 0..1.")] = 0.0,
+    kill: Annotated[
+        list[str] | None,
+        typer.Option(metavar="SYSID@SECONDS", help="That vehicle dies then (repeat)."),
+    ] = None,
 ) -> None:
     """Run the built-in MAVLink vehicle simulator (PX4 SITL ports) until Ctrl-C."""
     from sim.launch import config_from_options, run_until_interrupted
@@ -307,7 +311,7 @@ def sim_(
             vehicles=vehicles, home=home, spacing_m=spacing_m, speedup=speedup,
             wind_speed_m_s=wind_speed, wind_from_deg=wind_from, turbulence=turbulence,
             seed=seed, signing_key=signing_key, bind=bind, link_loss_s=link_loss_s,
-            packet_loss=packet_loss)
+            packet_loss=packet_loss, kill=kill)
         run_until_interrupted(config, echo=typer.echo)
     except ValueError as err:
         _fail(str(err))

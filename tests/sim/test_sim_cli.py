@@ -35,6 +35,9 @@ def test_bench_sim_json_has_the_figures() -> None:
     (["--wind-speed", "-3"], "wind speed"),
     (["--packet-loss", "1.5"], "packet loss"),
     (["--spacing-m", "-1"], "--spacing-m"),
+    (["--kill", "3@10"], "--kill"),
+    (["--kill", "1-10"], "--kill"),
+    (["--link-loss-s", "0"], "--link-loss-s"),
 ])
 def test_sim_bad_input_is_one_line_and_exit_2(args: list[str], field: str) -> None:
     result = runner.invoke(app, ["sim", *args])
@@ -59,10 +62,11 @@ def test_bench_sim_bad_input() -> None:
 def test_options_become_a_config() -> None:
     cfg = config_from_options(vehicles=3, home="47.1,8.2,500", speedup=4, wind_speed_m_s=5,
                               wind_from_deg=90, turbulence=0.2, seed=9,
-                              signing_key="ab" * 32, link_loss_s=7)
+                              signing_key="ab" * 32, link_loss_s=7, kill=["2@30.5"])
     assert (cfg.home_lat_deg, cfg.home_lon_deg, cfg.home_alt_amsl_m) == (47.1, 8.2, 500.0)
     assert cfg.wind.speed_m_s == 5 and cfg.wind.from_deg == 90 and cfg.signing_key == b"\xab" * 32
     assert cfg.faults.link_loss_timeout_s == 7 and cfg.vehicles == 3
+    assert cfg.faults.kill_at_s == {1: 30.5}
     assert parse_home("1.5,2.5") == (1.5, 2.5, 0.0)
 
 

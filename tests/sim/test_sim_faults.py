@@ -36,7 +36,7 @@ def test_killed_vehicle_stops_heartbeating_and_the_others_do_not() -> None:
 
 
 def test_kill_on_demand_through_the_api(ground: Ground) -> None:
-    ground.vehicle.kill()
+    ground.sim.kill(0)
     ground.pump()
     assert _count_heartbeats(ground, 3.0) == 0
 

@@ -163,7 +163,13 @@ def test_mission_with_hold_time_speed_change_and_land_item(ground: Ground) -> No
     assert ground.upload(items) == 0
     ground.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
     assert ground.command(M.MAV_CMD_MISSION_START, 0, 0) == M.MAV_RESULT_ACCEPTED
-    reached_at = {}
+    # the first waypoint is held for its 5 s before it counts as reached
+    assert ground.run_until(lambda: abs(v.body.north_m - 40.0) < 1.0 and v.body.alt_m > 14.3,
+                            60.0, step_s=0.1)
+    arrived_s = v.sim_time_s
+    assert ground.wait("MISSION_ITEM_REACHED", lambda m: m.seq == 0, timeout_s=10.0)
+    assert v.sim_time_s - arrived_s >= 4.8
+    reached_at = {0: v.sim_time_s}
     while len(reached_at) < 4 and v.sim_time_s < 200:
         m = ground.wait("MISSION_ITEM_REACHED", timeout_s=60.0)
         assert m is not None

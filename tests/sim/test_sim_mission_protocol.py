@@ -168,3 +168,27 @@ def test_a_second_partner_is_refused_while_a_transfer_runs(sim, ground: Ground) 
         assert ack is not None and ack.type == M.MAV_MISSION_DENIED
     finally:
         other.close()
+
+
+def test_legacy_float_mission_items_are_accepted(ground: Ground) -> None:
+    v = ground.vehicle
+    items = square_items(v.home_lat_deg, v.home_lon_deg)
+    ground.send(ground.mav.mission_count_encode(v.system_id, 1, len(items), 0))
+    for seq in range(len(items)):
+        req = ground.wait("MISSION_REQUEST_INT", lambda m, s=seq: m.seq == s)
+        assert req is not None
+        frame, command, p1, p2, p3, p4, lat, lon, z = items[seq]
+        ground.send(ground.mav.mission_item_encode(v.system_id, 1, seq, frame, command,
+                                                   int(seq == 0), 1, p1, p2, p3, p4, lat, lon,
+                                                   z, 0))
+    assert ground.wait("MISSION_ACK").type == M.MAV_MISSION_ACCEPTED
+    assert abs(v.mission_items[2].x - round(items[2][6] * 1e7)) <= 40  # float32 degrees: ~0.4 m
+
+
+def test_qgc_style_items_with_non_int_frames_carry_degE7(ground: Ground) -> None:
+    v = ground.vehicle
+    items = [(3, 16, 0.0, 0.0, 0.0, math.nan, v.home_lat_deg + 1e-4, v.home_lon_deg, 15.0)]
+    assert ground.upload(items) == M.MAV_MISSION_ACCEPTED
+    e, n = v.local_of(v.mission_items[0].lat_deg, v.mission_items[0].lon_deg)
+    assert abs(n - 11.1) < 0.2 and abs(e) < 0.1
+    assert v.mission_items[0].alt_rel_m(v.home_alt_amsl_m) == 15.0

@@ -82,6 +82,10 @@ def test_set_message_interval(ground: Ground) -> None:
     ground.inbox.clear()
     ground.wait("__none__", timeout_s=1.0)
     assert sum(1 for m in ground.inbox if m.get_type() == "ATTITUDE") >= 8
+    # the heartbeat cannot be stopped or slowed below 1 Hz from outside
+    for interval_us in (-1, 5_000_000):
+        assert ground.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_HEARTBEAT,
+                              interval_us) == M.MAV_RESULT_DENIED
 
 
 def test_parameters_read_set_and_list(ground: Ground) -> None:
