@@ -43,6 +43,7 @@ def bench_sim(vehicles: int = 8, sim_seconds: float = 300.0, telemetry_hz: float
     """Run the benchmark; a dict of figures (`realtime_factor`, `vehicles`, ...)."""
     sink = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sink.bind(("127.0.0.1", 0))
+    sink.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 23)
     sink.setblocking(False)
     sink_port = sink.getsockname()[1]
     config = SimConfig(
@@ -59,7 +60,7 @@ def bench_sim(vehicles: int = 8, sim_seconds: float = 300.0, telemetry_hz: float
                                                       30.0, laps=10))
             v.arm()
             v.set_mode(Mode.MISSION)
-        chunk_s = 1.0
+        chunk_s = 0.25  # drain the ground socket often enough that it never overflows
         wall0 = time.perf_counter()
         cpu0 = time.process_time()
         done_s = 0.0
@@ -75,6 +76,7 @@ def bench_sim(vehicles: int = 8, sim_seconds: float = 300.0, telemetry_hz: float
                 received_bytes += len(data)
         wall_s = time.perf_counter() - wall0
         cpu_s = time.process_time() - cpu0
+        sent = sim.datagrams_sent
         reached = sum(len(v.reached) for v in sim.vehicles)
         airborne = sum(not v.body.on_ground for v in sim.vehicles)
     sink.close()
@@ -87,6 +89,7 @@ def bench_sim(vehicles: int = 8, sim_seconds: float = 300.0, telemetry_hz: float
         "sim_seconds": sim_seconds,
         "wall_seconds": wall_s,
         "cpu_seconds": cpu_s,
+        "datagrams_sent": sent,
         "datagrams_received": received,
         "bytes_received": received_bytes,
         "datagrams_per_wall_second": received / wall_s,
@@ -105,7 +108,7 @@ def print_report(result: dict) -> None:
           f"(cpu {result['cpu_seconds']:.2f} s, one thread)")
     print(f"  real-time factor   {result['realtime_factor']:.1f}x wall, "
           f"{result['cpu_realtime_factor']:.1f}x per cpu second (goal: >= 50x for 8 vehicles)")
-    print(f"  datagrams received {result['datagrams_received']} "
-          f"({result['datagrams_per_wall_second']:.0f}/s wall)")
+    print(f"  datagrams sent {result['datagrams_sent']}, received "
+          f"{result['datagrams_received']} ({result['datagrams_per_wall_second']:.0f}/s wall)")
     print(f"  mission items reached {result['items_reached']}, "
           f"airborne at end {result['airborne_at_end']}")

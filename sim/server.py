@@ -54,6 +54,7 @@ class _Link:
         self.sock.setblocking(False)
         self.port = self.sock.getsockname()[1]
         self.peers: list[tuple[str, int]] = [default_remote] if default_remote else []
+        self.sent = 0
 
     def learn(self, addr: tuple[str, int]) -> None:
         if addr not in self.peers:
@@ -66,6 +67,7 @@ class _Link:
                 # nobody listening there (ICMP unreachable), or a full buffer: UDP drops it
                 with contextlib.suppress(OSError):
                     self.sock.sendto(buf, peer)
+                    self.sent += 1
 
 
 class Simulator:
@@ -79,7 +81,9 @@ class Simulator:
         self._selector: selectors.BaseSelector | None = None
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
-        self._lock = threading.Lock()
+        # Held while vehicles step or handle packets; hold it to touch vehicles from another
+        # thread in real-time mode (`with sim.lock: sim.vehicles[0].arm()`).
+        self.lock = threading.Lock()
         self._wall0 = 0.0
         self.steps = 0
 
@@ -146,6 +150,11 @@ class Simulator:
         return out
 
     @property
+    def datagrams_sent(self) -> int:
+        """Datagrams handed to the kernel so far, all vehicles and links."""
+        return sum(link.sent for links in self._links for link in links)
+
+    @property
     def link_time_s(self) -> float:
         """The clock of protocol timers: simulated in lockstep, wall seconds otherwise."""
         if self.config.lockstep:
@@ -154,7 +163,7 @@ class Simulator:
 
     def kill(self, index: int) -> None:
         """Fault on demand: vehicle `index` dies now (no heartbeat, no answers)."""
-        with self._lock:
+        with self.lock:
             self.vehicles[index].kill()
 
     # -- time --------------------------------------------------------------------------
@@ -169,7 +178,7 @@ class Simulator:
             self._step()
 
     def _step(self) -> None:
-        with self._lock:
+        with self.lock:
             dt = self.config.physics_dt_s
             self.sim_time_s += dt
             self.steps += 1
@@ -201,10 +210,10 @@ class Simulator:
                 if not v.alive:
                     continue
                 link.learn(addr)
-                with self._lock:
+                with self.lock:
                     v.link_time_s = self.link_time_s
                     v.receive(data)
-        with self._lock:
+        with self.lock:
             self._flush()
 
     def _run(self) -> None:

@@ -68,8 +68,8 @@ def sys_status(v: Vehicle) -> mavlink.MAVLink_message:
     c = v.codec.counters
     drop_rate = int(1e4 * c.bad_data / c.datagrams) if c.datagrams else 0
     return v.encoder.sys_status_encode(
-        SENSORS | PREARM_OK, SENSORS | PREARM_OK, health, 200, int(v.battery_voltage_v * 1000),
-        int(v.battery_current_a * 100), round(v.battery_frac * 100), min(drop_rate, 10000),
+        SENSORS | PREARM_OK, SENSORS | PREARM_OK, health, 200, int(v.battery.voltage_v * 1000),
+        int(v.battery.current_a * 100), round(v.battery.frac * 100), min(drop_rate, 10000),
         min(c.bad_data, _UINT16_MAX), 0, 0, 0, 0)
 
 
@@ -117,12 +117,12 @@ def extended_sys_state(v: Vehicle) -> mavlink.MAVLink_message:
 
 def battery_status(v: Vehicle) -> mavlink.MAVLink_message:
     """BATTERY_STATUS: a 4-cell LiPo."""
-    cell_mv = int(v.battery_voltage_v * 1000 / 4)
+    cell_mv = int(v.battery.voltage_v * 1000 / 4)
     voltages = [cell_mv] * 4 + [_UINT16_MAX] * 6
     return v.encoder.battery_status_encode(
         0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO, _INT16_MAX, voltages,
-        int(v.battery_current_a * 100), int(v.battery_used_mah), -1,
-        round(v.battery_frac * 100))
+        int(v.battery.current_a * 100), int(v.battery.used_mah), -1,
+        round(v.battery.frac * 100))
 
 
 def home_position(v: Vehicle) -> mavlink.MAVLink_message:

@@ -13,8 +13,10 @@ import random
 
 import numpy as np
 
+from sim.battery import Battery
 from sim.commands import handle_command, handle_set_mode
 from sim.config import SimConfig
+from sim.failsafes import check_failsafes
 from sim.fence import Geofence
 from sim.mav import Codec, mavlink
 from sim.mission_server import FENCE, MISSION, MissionItem, MissionServer
@@ -28,7 +30,6 @@ from uavcover.geo import LocalFrame
 __all__ = ["Vehicle"]
 
 M = mavlink
-_BATTERY_CAPACITY_MAH = 5000.0
 _OUR_COMPONENTS = (0, M.MAV_COMP_ID_AUTOPILOT1)
 _MISSION_COMPONENTS = (0, M.MAV_COMP_ID_AUTOPILOT1, M.MAV_COMP_ID_MISSIONPLANNER)
 _MISSION_MESSAGES = frozenset({
@@ -77,11 +78,10 @@ class Vehicle:
         self.reposition_target: tuple[float, float, float] | None = None
         self.offboard_target: tuple[float, float, float, float | None] | None = None
         self.offboard_target_link_s = -math.inf
-        self.battery_frac = 1.0
-        self.battery_current_a = 0.0
+        self.battery = Battery()
         self.last_gcs_heartbeat_link_s: float | None = None
         self.fence = Geofence()
-        self._latched: set[str] = set()
+        self.failsafe_latched: set[str] = set()
         self._latlon_cache: tuple[float, float, float] = (-1.0, 0.0, 0.0)
 
         self.mission_items: list[MissionItem] = []
@@ -143,16 +143,6 @@ class Vehicle:
         return M.MAV_LANDED_STATE_IN_AIR
 
     @property
-    def battery_voltage_v(self) -> float:
-        """4S pack voltage, sagging under load."""
-        return 4 * (3.5 + 0.7 * self.battery_frac) - 0.01 * self.battery_current_a
-
-    @property
-    def battery_used_mah(self) -> float:
-        """Charge drawn so far."""
-        return (1.0 - self.battery_frac) * _BATTERY_CAPACITY_MAH
-
-    @property
     def mission_state(self) -> int:
         """MISSION_STATE for MISSION_CURRENT."""
         if not self.mission_items:
@@ -170,7 +160,7 @@ class Vehicle:
 
     def prearm_failure(self) -> str | None:
         """Why arming would be refused now, or None."""
-        if self.battery_frac <= self.params["BAT_LOW_THR"]:
+        if self.battery.frac <= self.params["BAT_LOW_THR"]:
             return "battery low"
         if not self.fence.empty and not self.fence.contains(self.body.east_m, self.body.north_m):
             return "vehicle outside geofence"
@@ -281,7 +271,7 @@ class Vehicle:
         plan = self.mission.plans[mission_type]
         if mission_type == FENCE:
             self.fence = Geofence.from_items(plan.items, self.local_of)
-            self._latched.discard("fence")
+            self.failsafe_latched.discard("fence")
             return
         if mission_type != MISSION:
             return
@@ -321,7 +311,7 @@ class Vehicle:
         if kind == "HEARTBEAT":
             if msg.type == M.MAV_TYPE_GCS:
                 self.last_gcs_heartbeat_link_s = self.link_time_s
-                self._latched.discard("link")
+                self.failsafe_latched.discard("link")
         elif kind in ("COMMAND_LONG", "COMMAND_INT"):
             if self._for_us(msg, _OUR_COMPONENTS):
                 handle_command(self, msg)
@@ -382,13 +372,14 @@ class Vehicle:
         if self._kill_at_s is not None and sim_time_s >= self._kill_at_s:
             self.kill()
             return
-        self._failsafes()
+        check_failsafes(self)
         self._mode_impl.on_active(self, dt_s)
         self._update_limits()
         wind_e, wind_n = self.wind.step(dt_s, airborne=not self.body.on_ground)
         step_body(self.body, self.setpoint if self.armed else None, self.limits, wind_e, wind_n,
                   dt_s)
-        self._drain_battery(dt_s)
+        self.battery.drain(dt_s, self.armed, self.body.on_ground, self.body.airspeed_m_s,
+                           self.params["SIM_BAT_FLT_S"])
         self.mission.tick(link_time_s)
         for msg_id in self.streams.due(sim_time_s, link_time_s):
             self.send(BUILDERS[msg_id](self))
@@ -410,47 +401,6 @@ class Vehicle:
         lim.land_m_s = p["MPC_LAND_SPEED"]
         lim.yaw_rate_rad_s = math.radians(p["MPC_YAWRAUTO_MAX"])
 
-    def _drain_battery(self, dt_s: float) -> None:
-        if not self.armed:
-            self.battery_current_a = 0.0
-            return
-        # hover power dominates; fast flight costs a little more
-        load = 0.2 if self.body.on_ground else 1.0 + 0.3 * (self.body.airspeed_m_s / 12.0) ** 2
-        rate_per_s = load / self.params["SIM_BAT_FLT_S"]
-        self.battery_frac = max(self.battery_frac - rate_per_s * dt_s, 0.0)
-        self.battery_current_a = rate_per_s * 3600.0 * _BATTERY_CAPACITY_MAH / 1000.0
-
-    def _failsafes(self) -> None:
-        if not self.armed or self.body.on_ground:
-            return
-        p = self.params
-        if self.battery_frac <= p["BAT_CRIT_THR"] and "battery_critical" not in self._latched:
-            self._latched.add("battery_critical")
-            self.statustext(M.MAV_SEVERITY_EMERGENCY, "Critical battery: landing")
-            self.set_mode(Mode.LAND)
-            return
-        if self.battery_frac <= p["BAT_LOW_THR"] and "battery_low" not in self._latched:
-            self._latched.add("battery_low")
-            self.statustext(M.MAV_SEVERITY_CRITICAL, "Low battery: returning to launch")
-            if self.mode not in (Mode.RTL, Mode.LAND):
-                self.set_mode(Mode.RTL)
-            return
-        if not self.fence.empty and int(p["GF_ACTION"]) == 3:
-            inside = self.fence.contains(self.body.east_m, self.body.north_m)
-            if not inside and "fence" not in self._latched and self.mode not in (Mode.RTL,
-                                                                                 Mode.LAND):
-                self._latched.add("fence")
-                self.statustext(M.MAV_SEVERITY_CRITICAL, "Geofence breached: returning")
-                self.set_mode(Mode.RTL)
-            elif inside:
-                self._latched.discard("fence")
-        last = self.last_gcs_heartbeat_link_s
-        if (int(p["NAV_DLL_ACT"]) == 2 and last is not None and "link" not in self._latched
-                and self.link_time_s - last > p["COM_DL_LOSS_T"]):
-            self._latched.add("link")
-            self.statustext(M.MAV_SEVERITY_CRITICAL, "Data link lost: returning to launch")
-            if self.mode not in (Mode.RTL, Mode.LAND):
-                self.set_mode(Mode.RTL)
 
 
 def _param_name(raw: bytes | str) -> str:

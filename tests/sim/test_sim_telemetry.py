@@ -110,7 +110,7 @@ def test_parameters_read_set_and_list(ground: Ground) -> None:
 
 def test_pre_arm_refusal_with_a_reason(ground: Ground) -> None:
     v = ground.vehicle
-    v.battery_frac = 0.1
+    v.battery.frac = 0.1
     assert ground.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_DENIED
     text = ground.wait("STATUSTEXT", lambda m: "Preflight Fail" in str(m.text))
     assert text is not None and "battery" in str(text.text)
@@ -161,7 +161,7 @@ def test_low_battery_returns_and_fence_breach_returns() -> None:
                   v.home_alt_amsl_m + 10)
         g.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
         g.run_for(5.0)
-        v.battery_frac = 0.16
+        v.battery.frac = 0.16
         g.send(g.mav.param_set_encode(1, 1, b"SIM_BAT_FLT_S", 60.0, 9))  # drains fast now
         assert g.run_until(lambda: v.mode == Mode.RTL, 10.0)
         assert g.run_until(lambda: not v.armed, 120.0)
