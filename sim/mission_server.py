@@ -97,7 +97,10 @@ class _Transfer:
 def _item_from_msg(msg: mavlink.MAVLink_message, mission_type: int) -> MissionItem:
     x, y = msg.x, msg.y
     if msg.get_type() == "MISSION_ITEM" and msg.frame in _GLOBAL_FRAMES:
-        x, y = round(x * 1e7), round(y * 1e7)  # the legacy float item carries degrees
+        if not (math.isfinite(x) and math.isfinite(y)):
+            x = y = 2**31 - 1  # out of range: refused by _validate
+        else:
+            x, y = round(x * 1e7), round(y * 1e7)  # the legacy float item carries degrees
     return MissionItem(msg.seq, msg.frame, msg.command, msg.current, msg.autocontinue,
                        msg.param1, msg.param2, msg.param3, msg.param4, int(x), int(y),
                        msg.z, mission_type)

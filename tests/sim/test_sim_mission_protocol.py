@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import math
+import random
 
-from conftest import square_items
+from conftest import make_sim, square_items
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from sim_ground import Ground, M
 
 FENCE, RALLY = 1, 2
@@ -192,3 +195,57 @@ def test_qgc_style_items_with_non_int_frames_carry_degE7(ground: Ground) -> None
     e, n = v.local_of(v.mission_items[0].lat_deg, v.mission_items[0].lon_deg)
     assert abs(n - 11.1) < 0.2 and abs(e) < 0.1
     assert v.mission_items[0].alt_rel_m(v.home_alt_amsl_m) == 15.0
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), drop=st.floats(0.0, 0.4), dup=st.floats(0.0, 0.5),
+       hold_back=st.floats(0.0, 0.4), count=st.integers(1, 12))
+def test_upload_over_a_hostile_link_is_all_or_nothing(seed: int, drop: float, dup: float,
+                                                      hold_back: float, count: int) -> None:
+    """Whatever is lost, duplicated or reordered, the vehicle ends with the whole new plan
+    (ACK accepted) or keeps the whole old one."""
+    rng = random.Random(seed)
+    sim = make_sim()
+    g = Ground(sim)
+    try:
+        v = g.vehicle
+        old = square_items(v.home_lat_deg, v.home_lon_deg, side_m=30.0)
+        assert g.upload(old) == M.MAV_MISSION_ACCEPTED
+        old_plan = list(v.mission_items)
+        new = [(6, 16, 0.0, 1.0, 0.0, math.nan, v.home_lat_deg + i * 1e-5, v.home_lon_deg,
+                10.0 + i) for i in range(count)]
+        held: list = []
+
+        def lossy_send(msg) -> None:
+            if rng.random() < drop:
+                return
+            if rng.random() < hold_back:
+                held.append(msg)  # delivered later, out of order
+                return
+            g.send(msg)
+            if rng.random() < dup:
+                g.send(msg)
+            if held and rng.random() < 0.5:
+                g.send(held.pop(rng.randrange(len(held))))
+
+        lossy_send(g.mav.mission_count_encode(v.system_id, 1, count, 0))
+        ack = None
+        for _ in range(400):
+            m = g.wait_any(("MISSION_REQUEST_INT", "MISSION_ACK"), timeout_s=1.0)
+            if m is None:  # like a real ground: start again after a silence
+                lossy_send(g.mav.mission_count_encode(v.system_id, 1, count, 0))
+                continue
+            if m.get_type() == "MISSION_ACK":
+                ack = m
+                break
+            lossy_send(g.item(m.seq, new[m.seq]))
+        g.run_for(6.0)  # let any half-finished transfer time out
+        if ack is not None and ack.type == M.MAV_MISSION_ACCEPTED:
+            assert [(it.seq, it.z) for it in v.mission_items] == \
+                [(i, 10.0 + i) for i in range(count)]
+        else:
+            assert v.mission_items == old_plan
+        assert not v.mission.busy
+    finally:
+        g.close()
+        sim.stop()
