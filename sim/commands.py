@@ -43,7 +43,11 @@ def _position(v: Vehicle, msg: mavlink.MAVLink_message) -> tuple[float, float, f
         alt = msg.param7 - v.home_alt_amsl_m if _finite(msg.param7) else v.body.alt_m
     if not _finite(alt):
         alt = v.body.alt_m
+    if not (_finite(lat) and _finite(lon) and -90 <= lat <= 90 and -180 <= lon <= 180):
+        return None
     e, n = v.local_of(lat, lon)
+    if not (math.isfinite(e) and math.isfinite(n)):
+        return None
     return e, n, alt
 
 

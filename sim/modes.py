@@ -108,30 +108,37 @@ class Land(FlightMode):
             v.disarm("landed")
 
 
+class ReturnPhase(enum.Enum):
+    """The sub-phases of a return to launch."""
+
+    CLIMB = enum.auto()
+    RETURN = enum.auto()
+    DESCEND = enum.auto()
+    DONE = enum.auto()
+
+
 class _Return:
     """Climb to the return altitude, fly home, land: RTL and a mission's RTL item."""
 
-    CLIMB, RETURN, DESCEND, DONE = range(4)
-
     def __init__(self, v: Vehicle) -> None:
         self.alt_m = max(v.body.alt_m, v.params["RTL_RETURN_ALT"])
-        self.phase = self.CLIMB if not v.body.on_ground else self.DONE
+        self.phase = ReturnPhase.DONE if v.body.on_ground else ReturnPhase.CLIMB
         b = v.body
         v.setpoint = Setpoint(b.east_m, b.north_m, self.alt_m, 0.0)
 
     def tick(self, v: Vehicle) -> bool:
         """Advance the phases; True once landed at home."""
         b = v.body
-        if self.phase == self.CLIMB and b.alt_m >= self.alt_m - v.params["NAV_MC_ALT_RAD"]:
-            self.phase = self.RETURN
+        if self.phase == ReturnPhase.CLIMB and b.alt_m >= self.alt_m - v.params["NAV_MC_ALT_RAD"]:
+            self.phase = ReturnPhase.RETURN
             v.setpoint = Setpoint(0.0, 0.0, self.alt_m, v.cruise_m_s,
                                   leg_start=(b.east_m, b.north_m))
-        elif self.phase == self.RETURN and math.hypot(b.east_m, b.north_m) <= 0.5:
-            self.phase = self.DESCEND
+        elif self.phase == ReturnPhase.RETURN and math.hypot(b.east_m, b.north_m) <= 0.5:
+            self.phase = ReturnPhase.DESCEND
             v.setpoint = Setpoint(0.0, 0.0, 0.0, 0.0, land=True)
-        elif self.phase == self.DESCEND and b.on_ground:
-            self.phase = self.DONE
-        return self.phase == self.DONE
+        elif self.phase == ReturnPhase.DESCEND and b.on_ground:
+            self.phase = ReturnPhase.DONE
+        return self.phase == ReturnPhase.DONE
 
 
 class Rtl(FlightMode):

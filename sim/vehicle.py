@@ -72,6 +72,7 @@ class Vehicle:
         self.sim_time_s = 0.0
         self.link_time_s = 0.0
         self.alive = True
+        self.internal_errors = 0  # exceptions caught in the tick (should stay 0)
         self.armed = False
         self.takeoff_alt_m = self.params["MIS_TAKEOFF_ALT"]
         self.cruise_override_m_s: float | None = None
@@ -355,7 +356,8 @@ class Vehicle:
         e, n = self.local_of(msg.lat_int * 1e-7, msg.lon_int * 1e-7)
         alt = msg.alt if msg.coordinate_frame in _RELATIVE_FRAMES \
             else msg.alt - self.home_alt_amsl_m
-        yaw = None if msg.type_mask & _YAW_IGNORED else float(msg.yaw)
+        yaw = None if msg.type_mask & _YAW_IGNORED or not math.isfinite(msg.yaw) \
+            else float(msg.yaw)
         if not all(math.isfinite(x) for x in (e, n, alt)):
             return
         self.offboard_target = (e, n, alt, yaw)
@@ -372,6 +374,18 @@ class Vehicle:
         if self._kill_at_s is not None and sim_time_s >= self._kill_at_s:
             self.kill()
             return
+        try:
+            self._fly(dt_s)
+            self.mission.tick(link_time_s)
+        except Exception:  # a bug must not take the heartbeat down with it
+            self.internal_errors += 1
+        for msg_id in self.streams.due(sim_time_s, link_time_s):
+            try:
+                self.send(BUILDERS[msg_id](self))
+            except Exception:
+                self.internal_errors += 1
+
+    def _fly(self, dt_s: float) -> None:
         check_failsafes(self)
         self._mode_impl.on_active(self, dt_s)
         self._update_limits()
@@ -380,9 +394,6 @@ class Vehicle:
                   dt_s)
         self.battery.drain(dt_s, self.armed, self.body.on_ground, self.body.airspeed_m_s,
                            self.params["SIM_BAT_FLT_S"])
-        self.mission.tick(link_time_s)
-        for msg_id in self.streams.due(sim_time_s, link_time_s):
-            self.send(BUILDERS[msg_id](self))
 
     def kill(self) -> None:
         """Agent loss: the vehicle stops flying, heartbeating and answering."""
@@ -400,7 +411,6 @@ class Vehicle:
         lim.descend_m_s = p["MPC_Z_VEL_MAX_DN"]
         lim.land_m_s = p["MPC_LAND_SPEED"]
         lim.yaw_rate_rad_s = math.radians(p["MPC_YAWRAUTO_MAX"])
-
 
 
 def _param_name(raw: bytes | str) -> str:

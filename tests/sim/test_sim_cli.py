@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import socket
 
 import pytest
 from typer.testing import CliRunner
@@ -46,12 +45,10 @@ def test_sim_bad_input_is_one_line_and_exit_2(args: list[str], field: str) -> No
     assert len(lines) == 1 and lines[0].startswith("error: ") and field in lines[0]
 
 
-def test_sim_refuses_ports_in_use_with_exit_2() -> None:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as busy:
-        busy.bind(("127.0.0.1", 0))
-        result = runner.invoke(app, ["sim", "--bind", "256.1.1.1"])
+def test_sim_unusable_bind_address_exits_2() -> None:
+    result = runner.invoke(app, ["sim", "--bind", "256.1.1.1"])
     assert result.exit_code == 2
-    assert result.output.startswith("error: --bind")
+    assert result.output.startswith("error: --bind") and len(result.output.splitlines()) == 1
 
 
 def test_bench_sim_bad_input() -> None:

@@ -143,3 +143,28 @@ def test_garbage_around_a_good_frame_in_one_datagram(ground: Ground) -> None:
                                           0, 0).pack(ground.mav)
     ground.send_raw(b"\x00\x13garbage" + good + b"\xfd\x09")
     assert ground.wait("AUTOPILOT_VERSION", timeout_s=1.0) is not None
+
+
+def test_absurd_targets_are_refused_and_flight_goes_on(ground: Ground) -> None:
+    v = ground.vehicle
+    ground.command(M.MAV_CMD_NAV_TAKEOFF)
+    ground.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    ground.run_for(4.0)
+    assert ground.command(M.MAV_CMD_DO_REPOSITION, -1, 1, 0, math.nan, 1000.0, 8.0,
+                          500.0) == M.MAV_RESULT_DENIED
+    assert ground.command(M.MAV_CMD_DO_REPOSITION, -1, 1, 0, math.nan, math.inf, 8.0,
+                          500.0) == M.MAV_RESULT_DENIED
+    lat, lon = v.lat_lon_deg()
+    for _ in range(3):  # an offboard target with a NaN yaw and absurd positions
+        ground.send(ground.mav.set_position_target_global_int_encode(
+            0, 1, 1, 6, 0, round(lat * 1e7), round(lon * 1e7), 5.0, 0, 0, 0, 0, 0, 0, math.nan,
+            0))
+        ground.send(ground.mav.set_position_target_global_int_encode(
+            0, 1, 1, 6, 0, 2**31 - 1, -(2**31), math.inf, 0, 0, 0, 0, 0, 0, 0, 0))
+        ground.run_for(0.2)
+    assert ground.set_mode(6, 0) == M.MAV_RESULT_ACCEPTED
+    ground.run_for(2.0)
+    assert all(math.isfinite(x) for x in (v.body.east_m, v.body.north_m, v.body.alt_m,
+                                          v.body.yaw_rad))
+    assert _count_heartbeats(ground, 3.0) >= 2
+    assert v.internal_errors == 0
