@@ -1,12 +1,19 @@
-"""The vehicle's parameters: a small PX4-named set a ground station can read and set."""
+"""The vehicle's parameters: a small PX4-named set a ground station can read and set.
+
+On the wire, integer parameters travel byte-wise in PARAM_VALUE.param_value (the int32's
+bytes reinterpreted as a float), as PX4 does and as AUTOPILOT_VERSION's
+PARAM_ENCODE_BYTEWISE capability tells MAVSDK and QGroundControl.
+"""
 
 from __future__ import annotations
 
+import math
+import struct
 from dataclasses import dataclass
 
 from sim.mav import mavlink
 
-__all__ = ["DEFAULTS", "ParamTable"]
+__all__ = ["DEFAULTS", "ParamTable", "from_wire", "to_wire"]
 
 _REAL = mavlink.MAV_PARAM_TYPE_REAL32
 _INT = mavlink.MAV_PARAM_TYPE_INT32
@@ -84,3 +91,23 @@ class ParamTable:
         value = min(max(float(value), p.low), p.high)
         p.value = float(round(value)) if p.kind == _INT else value
         return True
+
+
+_INT_TYPES = {mavlink.MAV_PARAM_TYPE_INT8, mavlink.MAV_PARAM_TYPE_INT16, _INT,
+              mavlink.MAV_PARAM_TYPE_UINT8, mavlink.MAV_PARAM_TYPE_UINT16,
+              mavlink.MAV_PARAM_TYPE_UINT32}
+
+
+def to_wire(value: float, kind: int) -> float:
+    """PARAM_VALUE.param_value for a parameter of MAV_PARAM_TYPE `kind` (byte-wise ints)."""
+    if kind in _INT_TYPES:
+        return struct.unpack("<f", struct.pack("<i", int(value)))[0]
+    return float(value)
+
+
+def from_wire(param_value: float, param_type: int) -> float:
+    """The value a PARAM_SET carries, given the type it says it is (byte-wise ints)."""
+    if param_type in _INT_TYPES:
+        raw = struct.unpack("<i", struct.pack("<f", param_value))[0]
+        return float(raw)
+    return float(param_value) if math.isfinite(param_value) else math.nan

@@ -21,7 +21,7 @@ from sim.fence import Geofence
 from sim.mav import Codec, mavlink
 from sim.mission_server import FENCE, MISSION, MissionItem, MissionServer
 from sim.modes import MODES, FlightMode, Mode, custom_mode
-from sim.params import ParamTable
+from sim.params import ParamTable, from_wire, to_wire
 from sim.physics import Body, Limits, Setpoint, step_body
 from sim.telemetry import BUILDERS, StreamScheduler, default_intervals_s
 from sim.wind import Wind
@@ -340,14 +340,15 @@ class Vehicle:
                     self._send_param(name)
         elif kind == "PARAM_SET" and self._for_us(msg, _OUR_COMPONENTS):
             name = _param_name(msg.param_id)
-            if self.params.set(name, msg.param_value):
+            if self.params.set(name, from_wire(msg.param_value, msg.param_type)):
                 self._send_param(name)
 
     def _send_param(self, name: str | None) -> None:
         if name is None:
             return
         self.send(self.encoder.param_value_encode(
-            name.encode(), float(self.params[name]), self.params.kind(name), len(self.params),
+            name.encode(), to_wire(self.params[name], self.params.kind(name)),
+            self.params.kind(name), len(self.params),
             self.params.index_of(name)))
 
     def _offboard_setpoint(self, msg: mavlink.MAVLink_message) -> None:

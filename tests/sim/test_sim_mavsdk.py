@@ -19,6 +19,7 @@ mavsdk = pytest.importorskip("mavsdk")
 from mavsdk import ComponentType, Configuration, Mavsdk  # noqa: E402
 from mavsdk.plugins.action import Action  # noqa: E402
 from mavsdk.plugins.mission_raw import MissionItem, MissionRaw  # noqa: E402
+from mavsdk.plugins.param import Param  # noqa: E402
 from mavsdk.plugins.telemetry import Telemetry  # noqa: E402
 
 
@@ -54,6 +55,11 @@ def test_mavsdk_connects_uploads_flies_and_returns() -> None:
             assert _until(lambda: tel.health().is_home_position_ok
                           and tel.health().is_global_position_ok, 10.0)
             assert tel.health().is_armable
+            param = Param(system)
+            assert param.get_param_float("MIS_TAKEOFF_ALT") == pytest.approx(2.5)
+            param.set_param_int("NAV_DLL_ACT", 2)  # byte-wise int on the wire
+            assert param.get_param_int("NAV_DLL_ACT") == 2 and v.params["NAV_DLL_ACT"] == 2
+            param.set_param_float("RTL_RETURN_ALT", 15.0)  # a shorter test
             assert not tel.armed() and not tel.in_air()
 
             lat, lon = v.home_lat_deg, v.home_lon_deg

@@ -8,6 +8,7 @@ from conftest import make_sim
 from sim_ground import Ground, M
 
 from sim.modes import Mode, custom_mode
+from sim.params import from_wire, to_wire
 from sim.telemetry import CAPABILITIES
 
 
@@ -103,6 +104,11 @@ def test_parameters_read_set_and_list(ground: Ground) -> None:
     assert len(got) == len(v.params) and {m.param_index for m in got} == set(range(len(got)))
     assert all(m.param_count == len(v.params) for m in got)
     ground.inbox.clear()
+    # integers travel byte-wise (PX4, PARAM_ENCODE_BYTEWISE)
+    ground.send(ground.mav.param_set_encode(1, 1, b"NAV_DLL_ACT", to_wire(2, 6), 6))
+    pv = ground.wait("PARAM_VALUE", lambda m: m.param_id == "NAV_DLL_ACT")
+    assert pv.param_type == 6 and from_wire(pv.param_value, 6) == 2.0
+    assert v.params["NAV_DLL_ACT"] == 2.0
     ground.send(ground.mav.param_set_encode(1, 1, b"NOT_A_PARAM", 1.0, 9))
     ground.send(ground.mav.param_set_encode(1, 1, b"NAV_ACC_RAD", math.nan, 9))
     assert ground.wait("PARAM_VALUE", timeout_s=0.3) is None
