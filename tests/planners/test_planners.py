@@ -223,3 +223,42 @@ def test_wind_risk_makes_moves_along_an_edge_dearer():
     # E along the north edge can be blown NE (off the map); S can only become SE or SW
     assert cost[0, 0, 3] > 0 and cost[0, 0, 7] > 0
     assert cost[0, 0, 5] == 0 and cost[0, 0, 0] == 0
+
+
+def test_nrl_gives_no_agent_cells_it_can_never_see():
+    # a 1 x 1 sensor never sees an obstacle cell: those go to teammates with larger sensors
+    cfg = TaskConfig(size=12, agents=3, sensors=(1, 5, 7), obstacle_density=0.15, max_steps=300)
+    env = CoverageEnv(cfg, 6)
+    planner = NRLPlanner()
+    ep = rollout(env, planner, 0)
+    assert not (planner.regions[env.instances.obstacles] == 0).any()
+    assert ep.completed.all()
+
+
+def test_frontier_works_with_one_cell_sensors():
+    cfg = TaskConfig(size=8, agents=2, sensors=(1, 1), obstacle_density=0.0, max_steps=200)
+    env = CoverageEnv(cfg, 4)
+    ep = rollout(env, get_planner("frontier"), 0)
+    assert ep.completed.all() and ep.collisions.sum() == 0
+
+
+def test_agents_meeting_head_on_in_a_corridor_let_each_other_pass():
+    from uavcover.planners.steer import Steerer
+
+    # a corridor along row 1 with one side pocket at (0, 3); the agents want to swap ends
+    obstacles = np.ones((3, 7), dtype=bool)
+    obstacles[1, :] = False
+    obstacles[0, 3] = False
+    cfg = TaskConfig(size=(3, 7), agents=2, sensors=(3, 3), far_field=4, near_field=3)
+    spec = MapSpec(obstacles=obstacles, starts=np.array([[1, 2], [1, 4]]))
+    env = CoverageEnv(cfg, 1, spec)
+    env.reset(0)
+    goals = np.array([[[1, 6], [1, 0]]])
+    free = env.instances.area & ~env.instances.obstacles
+    steer = Steerer(env)
+    for _ in range(12):
+        if env.done.all():  # every cell seen: the env froze, which is fine once they passed
+            break
+        env.step(steer.step(env, goals, free, (goals == env.pos).all(axis=-1)))
+    assert env.pos[0, 0, 1] > env.pos[0, 1, 1]  # they have passed each other
+    assert env.collisions.sum() == 0

@@ -31,7 +31,7 @@ import numpy as np
 
 from uavcover.env.core import CoverageEnv
 from uavcover.planners.grid import UNREACHED, bfs_distance, box_sum
-from uavcover.planners.steer import add_wind_risk, choose_actions, make_way, target_costs
+from uavcover.planners.steer import Steerer
 
 #: Utility offset of frontiers whose whole gain is claimed by teammates' targets.
 _CLAIMED = -1e6
@@ -56,7 +56,7 @@ class FrontierPlanner:
         self.targets: np.ndarray | None = None
 
     def reset(self, env: CoverageEnv) -> None:
-        self.rng = np.random.default_rng([self.seed, int(env.seeds[0])])
+        self.steer = Steerer(env, self.seed, wind_aware=True)
         self.targets = None
 
     def __call__(self, env: CoverageEnv) -> np.ndarray:
@@ -66,12 +66,13 @@ class FrontierPlanner:
         else:
             known = (env.seen_map() | ~env.needed_map())[:, None]  # shared by the team
         unseen = ~known & env.needed_map()[:, None]
-        traversable = ~(env.blocked_map()[:, None] & (known | ~area))  # unknown: assume free
+        # obstacles are known where sensed, and next to every agent (its action mask tells;
+        # this matters only for 1 x 1 sensors); unknown cells are assumed free
+        near = _around_agents(env)
+        traversable = ~(env.blocked_map()[:, None] & (known | ~area | near[:, None]))
         self.targets = assign_targets(env, unseen, known, traversable, self.beta)
-        cost = target_costs(env, self.targets, traversable)
-        make_way(env, cost, self.targets, (self.targets == env.pos).all(axis=-1))
-        add_wind_risk(env, cost)
-        return choose_actions(env, cost, self.rng)
+        idle = (self.targets == env.pos).all(axis=-1)
+        return self.steer.step(env, self.targets, traversable, idle)
 
 
 def assign_targets(
@@ -96,6 +97,10 @@ def assign_targets(
     dist = bfs_distance(traversable.reshape(e * n, h, w), src.reshape(e * n, h, w))
     dist = dist.reshape(e, n, h, w).astype(np.float64)
     candidate = known & traversable & (dist < UNREACHED)
+    # an agent whose known cells all see nothing new (k = 1, or a stale view) may head
+    # into the unknown instead
+    blind = ~(candidate & (_gains(unseen, env.sensor_k) > 0)).any(axis=(2, 3))
+    candidate |= blind[:, :, None, None] & traversable & (dist < UNREACHED)
     ks = env.sensor_k
     live = env.active & ~env.done[:, None]
     targets = pos.copy()
@@ -136,6 +141,19 @@ def assign_targets(
             inside = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
             claimed[ee[inside], rr[inside], cc[inside]] = True
     return targets
+
+
+def _around_agents(env: CoverageEnv) -> np.ndarray:
+    """(E, H, W) bool: the 3 x 3 neighbourhoods of the active agents."""
+    e, h, w = env.num_envs, env.h, env.w
+    near = np.zeros((e, h + 2, w + 2), dtype=bool)
+    live = env.active
+    env_idx = np.broadcast_to(np.arange(e)[:, None], live.shape)[live]
+    r, c = env.pos[live, 0] + 1, env.pos[live, 1] + 1
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            near[env_idx, r + dr, c + dc] = True
+    return near[:, 1:-1, 1:-1]
 
 
 def _gains(unseen: np.ndarray, ks: np.ndarray) -> np.ndarray:

@@ -24,7 +24,7 @@ import numpy as np
 
 from uavcover.env.core import CoverageEnv
 from uavcover.planners.grid import UNREACHED
-from uavcover.planners.steer import PathFollower, choose_actions, make_way, target_costs
+from uavcover.planners.steer import PathFollower, Steerer
 
 
 def plan_strips(
@@ -117,7 +117,7 @@ class LawnmowerPlanner:
             plan_strips(inst.area[e], inst.starts[e], env.sensor_k) for e in range(env.num_envs)
         ]
         self.follower = PathFollower([p[0] for p in self.plans])
-        self.rng = np.random.default_rng([self.seed, int(env.seeds[0])])
+        self.steer = Steerer(env, self.seed)
 
     def __call__(self, env: CoverageEnv) -> np.ndarray:
         area = env.instances.area
@@ -129,15 +129,15 @@ class LawnmowerPlanner:
         def blocked(cur: np.ndarray) -> np.ndarray:
             return ~believed[e_idx, a_idx, cur[..., 0].clip(0), cur[..., 1].clip(0)]
 
+        self.follower.skip_parked(env)
         for _ in range(4):  # a few skips per step; the rest wait for the next step
             self.follower.advance(env.pos, skip=blocked)
             targets = np.where(
                 self.follower.finished()[..., None], env.pos, self.follower.current()
             )
-            cost = target_costs(env, targets, believed)
+            cost, field = self.steer.costs(env, targets, believed)
             lost = (cost[..., 0] >= UNREACHED) & ~self.follower.finished()
             if not lost.any():
                 break
             self.follower.index += lost  # unreachable around what it has sensed: skip it
-        make_way(env, cost, targets, self.follower.finished())
-        return choose_actions(env, cost, self.rng)
+        return self.steer.act(env, cost, field, self.follower.finished())

@@ -3,7 +3,8 @@
 The paper gives the idea in five sentences; this is our reading of each:
 
 1. *Voronoi decomposition among the agents' start positions.* Every needed cell goes to the
-   nearest seed in the plane (scipy `cKDTree`; ties to the lower agent index).
+   nearest seed in the plane (scipy `cKDTree`; ties to the lower agent index) whose agent
+   can see it at all (a 1 x 1 sensor never sees an obstacle cell).
 2. *Locations near the Voronoi cell's edges in a graph, visited in the order of a greedy
    heuristic on the number of unvisited surrounding cells.* Nodes are free cells of the
    region at chessboard depth r + 1 from its edge (r = (k - 1) / 2): standing there, the
@@ -46,7 +47,7 @@ from uavcover.planners.grid import (
     path_to,
     window,
 )
-from uavcover.planners.steer import PathFollower, choose_actions, make_way, target_costs
+from uavcover.planners.steer import PathFollower, Steerer
 
 Seeding = Literal["auto", "starts", "kmeans"]
 
@@ -67,16 +68,27 @@ class TeamPlan:
     kmeans: bool
 
 
-def voronoi_regions(needed: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+def voronoi_regions(
+    needed: np.ndarray, seeds: np.ndarray, visible: np.ndarray | None = None
+) -> np.ndarray:
     """Owner of each needed cell: index of the nearest seed, (H, W) int (-1 where not needed).
 
-    needed: (H, W) bool; seeds: (n, 2) float (row, col).
+    needed: (H, W) bool; seeds: (n, 2) float (row, col). visible: optional (n, H, W) bool,
+    the cells agent i can ever see; a cell goes to the nearest seed whose agent can see it
+    (an obstacle next to a 1 x 1 sensor's region is no use to that agent).
     """
     cells = np.argwhere(needed)
     labels = np.full(needed.shape, -1, dtype=np.int64)
-    if len(cells):
-        _, owner = cKDTree(np.asarray(seeds, dtype=np.float64)).query(cells.astype(np.float64))
-        labels[cells[:, 0], cells[:, 1]] = owner
+    if len(cells) == 0:
+        return labels
+    seeds = np.asarray(seeds, dtype=np.float64)
+    if visible is None:
+        _, owner = cKDTree(seeds).query(cells.astype(np.float64))
+    else:
+        d2 = ((cells[:, None, :] - seeds[None, :, :]) ** 2).sum(axis=-1)  # (cells, n)
+        seen = visible[:, cells[:, 0], cells[:, 1]].T
+        owner = np.where(seen, d2, np.inf).argmin(axis=1)
+    labels[cells[:, 0], cells[:, 1]] = owner
     return labels
 
 
@@ -129,7 +141,13 @@ def plan_team(
     free = area & ~obstacles
     use_kmeans = seeding == "kmeans" or (seeding == "auto" and co_located(starts, launch_radius))
     seeds = kmeans_seeds(free, starts, seed=seed) if use_kmeans else starts.astype(np.float64)
-    regions = voronoi_regions(needed, seeds)
+    visible = np.stack(
+        [
+            _visible(free, tuple(int(v) for v in st), int(k))
+            for st, k in zip(starts, sensors, strict=True)
+        ]
+    )
+    regions = voronoi_regions(needed, seeds, visible)
     paths = [
         plan_agent(free, regions == i, tuple(int(v) for v in starts[i]), int(sensors[i]))
         for i in range(len(starts))
@@ -199,6 +217,12 @@ def _next_leg(
     return path_to(dist, free, divmod(int(flat), shape[1]))
 
 
+def _visible(free: np.ndarray, start: tuple[int, int], k: int) -> np.ndarray:
+    """(H, W) bool: cells a k x k sensor sees from some free cell reachable from start."""
+    reach = bfs_distance(free[None], _one_hot(free.shape, start))[0] < UNREACHED
+    return ndimage.maximum_filter(reach, size=k, mode="constant", cval=False)
+
+
 def _one_hot(shape: tuple[int, int], cell: tuple[int, int]) -> np.ndarray:
     out = np.zeros((1, *shape), dtype=bool)
     out[0, cell[0], cell[1]] = True
@@ -237,15 +261,14 @@ class NRLPlanner:
         ]
         self.follower = PathFollower([p.paths for p in self.plans])
         self.free = inst.area & ~inst.obstacles
-        self.rng = np.random.default_rng([self.seed, int(env.seeds[0])])
+        self.steer = Steerer(env, self.seed)
 
     def __call__(self, env: CoverageEnv) -> np.ndarray:
         self.follower.advance(env.pos)
+        self.follower.skip_parked(env)
         idle = self.follower.finished()
         targets = np.where(idle[..., None], env.pos, self.follower.current())
-        cost = target_costs(env, targets, self.free)
-        make_way(env, cost, targets, idle)
-        return choose_actions(env, cost, self.rng)
+        return self.steer.step(env, targets, self.free, idle)
 
     @property
     def regions(self) -> np.ndarray:
