@@ -36,6 +36,14 @@ class Endpoint:
     """Bound local UDP ports: (offboard/API link, ground-station link if any)."""
     remotes: tuple[tuple[str, int], ...]
     """Default destinations it sends to before anyone talks to it."""
+    host: str = "127.0.0.1"
+    """The address the ports are bound on."""
+
+    @property
+    def url(self) -> str:
+        """A pymavlink/MAVProxy URL that reaches the vehicle's first link directly."""
+        host = "127.0.0.1" if self.host in ("0.0.0.0", "") else self.host
+        return f"udpout:{host}:{self.ports[0]}"
 
     def describe(self) -> str:
         """One line for the console."""
@@ -146,7 +154,8 @@ class Simulator:
         out = []
         for v, links in zip(self.vehicles, self._links, strict=True):
             remotes = tuple(link.peers[0] for link in links if link.peers)
-            out.append(Endpoint(v.system_id, tuple(link.port for link in links), remotes))
+            out.append(Endpoint(v.system_id, tuple(link.port for link in links), remotes,
+                                self.config.bind_host))
         return out
 
     @property

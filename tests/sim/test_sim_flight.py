@@ -189,3 +189,34 @@ def test_lockstep_runs_are_deterministic(seed: int) -> None:
         r = _fly_square(WindConfig(speed_m_s=4.0, turbulence=0.3), seed=seed)
         ends.append((r["time_s"], r["end"], r["path_m"]))
     assert ends[0] == ends[1]
+
+
+def test_a_team_flies_at_once_and_one_lost_vehicle_does_not_stop_the_others() -> None:
+    from sim import FaultConfig
+
+    sim = make_sim(vehicles=3, spacing_m=20.0, wind=WindConfig(speed_m_s=3.0, turbulence=0.2),
+                   faults=FaultConfig(kill_at_s={1: 40.0}))
+    grounds = [Ground(sim, i) for i in range(3)]
+    try:
+        for g in grounds:
+            v = g.vehicle
+            assert g.upload(square_items(v.home_lat_deg, v.home_lon_deg, 60.0, 15.0)) == 0
+            assert g.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
+            assert g.set_mode(PX4_AUTO, PX4_MISSION) == M.MAV_RESULT_ACCEPTED
+        alive = [sim.vehicles[0], sim.vehicles[2]]
+        for _ in range(400):
+            grounds[0].run_for(0.5)
+            for g in grounds[1:]:
+                g.pump()
+                g.inbox.clear()
+            if all(v.mission_complete for v in alive):
+                break
+        assert all(v.mission_complete and not v.armed for v in alive)
+        assert not sim.vehicles[1].alive and not sim.vehicles[1].mission_complete
+        for v in alive:  # each landed at its own home
+            assert math.hypot(v.body.east_m, v.body.north_m) < 2.0
+        assert sim.vehicles[2].home_lon_deg > sim.vehicles[0].home_lon_deg
+    finally:
+        for g in grounds:
+            g.close()
+        sim.stop()

@@ -67,3 +67,18 @@ def test_mavutil_ground_uploads_arms_and_flies_a_mission() -> None:
             assert conn.flightmode == "MISSION" and conn.motors_armed()
     finally:
         conn.close()
+
+
+@pytest.mark.timeout(30)
+def test_mavutil_udpout_to_the_endpoint_url() -> None:
+    config = SimConfig(vehicles=2, speedup=5.0, ports=PortPlan.ephemeral())
+    with Simulator(config) as sim:
+        url = sim.endpoints[1].url
+        assert url.startswith("udpout:127.0.0.1:")
+        conn = mavutil.mavlink_connection(url, source_system=255, source_component=190)
+        try:
+            conn.mav.heartbeat_send(6, 8, 0, 0, 0)  # udpout: the vehicle learns us from this
+            hb = conn.wait_heartbeat(timeout=5)
+            assert hb is not None and hb.get_srcSystem() == 2
+        finally:
+            conn.close()
