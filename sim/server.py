@@ -84,7 +84,9 @@ class Simulator:
     def __init__(self, config: SimConfig) -> None:
         self.config = config
         self.vehicles = [Vehicle(i, config) for i in range(config.vehicles)]
-        self.sim_time_s = 0.0
+        # simulated time is counted in integer nanoseconds, so that it never drifts
+        self.sim_time_ns = 0
+        self._dt_ns = round(config.physics_dt_s * 1e9)
         self._links: list[list[_Link]] = []
         self._selector: selectors.BaseSelector | None = None
         self._thread: threading.Thread | None = None
@@ -159,6 +161,11 @@ class Simulator:
         return out
 
     @property
+    def sim_time_s(self) -> float:
+        """Simulated seconds since start."""
+        return self.sim_time_ns * 1e-9
+
+    @property
     def datagrams_sent(self) -> int:
         """Datagrams handed to the kernel so far, all vehicles and links."""
         return sum(link.sent for links in self._links for link in links)
@@ -189,7 +196,7 @@ class Simulator:
     def _step(self) -> None:
         with self.lock:
             dt = self.config.physics_dt_s
-            self.sim_time_s += dt
+            self.sim_time_ns += self._dt_ns
             self.steps += 1
             link_s = self.link_time_s
             for v in self.vehicles:
