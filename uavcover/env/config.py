@@ -31,6 +31,9 @@ class RewardWeights:
     discovery: individual reward when the agent's own sensor saw at least one unseen cell.
     revisit:   individual penalty (subtracted) when the agent saw no unseen cell this step.
     collision: individual penalty (subtracted) when the agent's move was a collision.
+    individual_progress: not one of the paper's five terms (0 by default): individual reward
+               times (cells this agent newly saw) / (cells that need coverage), a per-agent
+               share of the progress signal for variants that want sharper credit.
     """
 
     terminal: float = 1.0
@@ -38,6 +41,7 @@ class RewardWeights:
     discovery: float = 0.05
     revisit: float = 0.05
     collision: float = 0.5
+    individual_progress: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -422,9 +422,11 @@ class CoverageEnv:
                 )
         self.redundant += self._n_again
         if reward:
-            self.rewards += (
-                np.where(self._n_new > 0, cfg.rewards.discovery, -cfg.rewards.revisit) * sensing
-            )
+            w = cfg.rewards
+            self.rewards += np.where(self._n_new > 0, w.discovery, -w.revisit) * sensing
+            if w.individual_progress:
+                share = self._n_new / np.maximum(self.needed_total, 1)[:, None]
+                self.rewards += (w.individual_progress * share * sensing).astype(np.float32)
         self.remaining -= team_new
 
     def _record(self) -> None:

@@ -1,0 +1,125 @@
+"""Each algorithm learns something measurable on a tiny grid, and checkpoints round-trip."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from uavcover.env import CoverageEnv
+from uavcover.learn import emac, iac, iql
+from uavcover.learn.common import load_checkpoint, save_checkpoint
+from uavcover.learn.policy import LearnedPlanner
+from uavcover.planners import get_planner, rollout
+
+TINY = dict(
+    size=8,
+    agents=2,
+    sensors=(3, 3),
+    obstacle_density=0.0,
+    max_steps=20,
+    eval_every=10**9,
+    eval_episodes=64,
+)
+EVAL_SEED = 10_000_000  # greedy_evaluation's seeds, disjoint from the training seeds
+
+
+def _random_coverage() -> float:
+    task = emac.EmacConfig(**TINY).task().with_(collision="deactivate")
+    ep = rollout(CoverageEnv(task, 64), get_planner("random", seed=0), seeds=EVAL_SEED)
+    return float(ep.coverage.mean())
+
+
+RUNS = {
+    "emac": lambda: emac.train(emac.EmacConfig(episodes=2880, envs=16, seed=0, **TINY)),
+    "emac-ppo": lambda: emac.train(emac.EmacConfig.ppo(episodes=640, envs=32, seed=0, **TINY)),
+    "iac": lambda: iac.train(iac.IacConfig(episodes=1920, envs=16, lr=1e-3, seed=0, **TINY)),
+    "iql": lambda: iql.train(iql.IqlConfig(episodes=320, envs=32, seed=0, **TINY)),
+}
+
+
+@pytest.mark.parametrize("algo", list(RUNS))
+def test_smoke_training_beats_random_and_the_untrained_policy(algo: str) -> None:
+    result = RUNS[algo]()
+    first, last = result.curve.rows[0], result.curve.rows[-1]
+    # 20 steps cannot cover 8x8 with two 3x3 sensors wandering at random; coverage measures it
+    assert last["eval_coverage"] > first["eval_coverage"] + 0.1, result.curve.rows
+    assert last["eval_coverage"] > _random_coverage(), result.curve.rows
+    assert result.agent_steps > 0 and result.episodes >= 320
+
+
+def test_training_is_seeded() -> None:
+    cfg = emac.EmacConfig.ppo(episodes=64, envs=32, seed=3, **TINY)
+    a, b = emac.train(cfg), emac.train(cfg)
+    for pa, pb in zip(a.actor.parameters(), b.actor.parameters(), strict=True):
+        assert torch.equal(pa, pb)
+    assert a.curve.rows[-1]["eval_coverage"] == b.curve.rows[-1]["eval_coverage"]
+
+
+def test_checkpoint_round_trip_loads_with_weights_only(tmp_path) -> None:
+    cfg = emac.EmacConfig.ppo(episodes=32, envs=32, seed=1, **TINY)
+    res = emac.train(cfg)
+    path = save_checkpoint(
+        tmp_path / "p.pt",
+        "emac-ppo",
+        emac.config_dict(cfg),
+        cfg.task(),
+        res.state(),
+        {"note": "test"},
+    )
+    raw = torch.load(path, weights_only=True)  # no pickled code
+    assert raw["algo"] == "emac-ppo" and raw["config"]["variant"] == "ppo"
+    data = load_checkpoint(path)
+    assert data["task"]["sensors"] == [3, 3]
+    planner = LearnedPlanner(str(path))
+    for name, p in planner.policy.net.state_dict().items():
+        assert torch.equal(p, res.actor.state_dict()[name])
+    env = CoverageEnv(cfg.task().with_(collision="deactivate"), 4)
+    ep = rollout(env, planner, seeds=0)
+    assert ep.coverage.min() > 0
+
+
+def test_iac_and_iql_checkpoints_act(tmp_path) -> None:
+    for algo, mod, cfg in [
+        ("iac", iac, iac.IacConfig(episodes=32, envs=32, **TINY)),
+        ("iql", iql, iql.IqlConfig(episodes=32, envs=32, **TINY)),
+    ]:
+        res = mod.train(cfg)
+        path = save_checkpoint(
+            tmp_path / f"{algo}.pt", algo, mod.config_dict(cfg), cfg.task(), res.state(), {}
+        )
+        planner = LearnedPlanner(str(path), name=algo)
+        env = CoverageEnv(cfg.task().with_(collision="deactivate"), 2)
+        ep = rollout(env, planner, seeds=5)
+        assert ep.trail.shape[2] == 2
+        wrong = CoverageEnv(cfg.task().with_(agents=3, sensors=(3, 3, 3)), 1)
+        wrong.reset(0)
+        with pytest.raises(Exception, match="one network per agent"):
+            planner.reset(wrong)
+
+
+def test_bad_checkpoints_are_clear_errors(tmp_path) -> None:
+    from uavcover.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="no checkpoint"):
+        LearnedPlanner(str(tmp_path / "missing.pt"))
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"not a checkpoint")
+    with pytest.raises(ConfigError, match="not a readable checkpoint"):
+        LearnedPlanner(str(junk))
+    with pytest.raises(ConfigError, match="no builtin policy"):
+        LearnedPlanner("builtin:nope")
+
+
+def test_sensor_adapter_crops_and_pads_the_terrain() -> None:
+    from uavcover.learn.policy import adapt_sensor
+
+    k, j, m = 5, 11, 8
+    obs = np.arange(k * k + j * j + m * m + 9, dtype=np.float32)[None]
+    small = adapt_sensor(obs, 5, 3)
+    assert small.shape == (1, 9 + 121 + 64 + 9)
+    assert small[0, :9].tolist() == [6, 7, 8, 11, 12, 13, 16, 17, 18]
+    big = adapt_sensor(obs, 5, 7)
+    assert big.shape == (1, 49 + 121 + 64 + 9)
+    assert big[0, :7].tolist() == [0] * 7 and big[0, 8:13].tolist() == [0, 1, 2, 3, 4]
+    np.testing.assert_array_equal(big[0, 49:], obs[0, 25:])

@@ -1,0 +1,263 @@
+"""What the training loops share: task construction, rollouts into preallocated storage,
+greedy evaluation, training curves (CSV + PNG) and checkpoints.
+
+Checkpoints are plain dicts of tensors and primitives, so `torch.load(path,
+weights_only=True)` opens them: {"format", "algo", "config", "task", "state", "meta"}.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from uavcover.env.config import TaskConfig
+from uavcover.env.core import CoverageEnv
+from uavcover.env.rollout import run_episodes
+from uavcover.errors import ConfigError
+
+CHECKPOINT_FORMAT = "uavcover.policy.v1"
+
+#: act(obs {k: (E, n_k, L)}, mask (E, n, 9) bool, greedy) -> actions (E, n), log-probs (E, n)
+ActFn = Callable[[dict[int, torch.Tensor], torch.Tensor, bool], tuple[torch.Tensor, torch.Tensor]]
+
+
+@dataclass
+class Batch:
+    """One batch of E finished training episodes, time-major (T = steps run).
+
+    obs: k -> (T, E, n_k, L_k); mask (T, E, n, 9); actions, logp, rewards, valid (T, E, n);
+    state (T, E, S) global state; pos_flat (T, E, n) agent cell (row * W + col);
+    episode_done (T, E) the episode ended at this step; completion (E,), coverage (E,).
+    """
+
+    obs: dict[int, np.ndarray]
+    mask: np.ndarray
+    actions: np.ndarray
+    logp: np.ndarray
+    rewards: np.ndarray
+    valid: np.ndarray
+    state: np.ndarray
+    pos_flat: np.ndarray
+    episode_done: np.ndarray
+    completion: np.ndarray
+    coverage: np.ndarray
+
+    @property
+    def agent_steps(self) -> int:
+        return int(self.valid.sum())
+
+
+class Rollout:
+    """Runs E training environments and stores their episodes (storage allocated once)."""
+
+    def __init__(self, task: TaskConfig, envs: int, with_state: bool) -> None:
+        self.env = CoverageEnv(task, envs)
+        self.task = task
+        t, e, n = task.max_steps, envs, task.agents
+        self.groups = [(g.k, g.agents) for g in self.env.groups]
+        self.obs = {
+            g.k: np.zeros((t, e, len(g.agents), g.obs_dim), np.float32) for g in self.env.groups
+        }
+        self.mask = np.zeros((t, e, n, 9), bool)
+        self.actions = np.zeros((t, e, n), np.int64)
+        self.logp = np.zeros((t, e, n), np.float32)
+        self.rewards = np.zeros((t, e, n), np.float32)
+        self.valid = np.zeros((t, e, n), bool)
+        self.with_state = with_state
+        self.state = np.zeros((t, e, self.env.state_dim if with_state else 0), np.float32)
+        self.pos_flat = np.zeros((t, e, n), np.int64)
+        self.episode_done = np.zeros((t, e), bool)
+
+    def collect(self, act: ActFn, seed: int) -> Batch:
+        """Reset with seeds seed..seed+E-1 and step until every episode is over."""
+        env = self.env
+        out = env.reset(seed)
+        steps = 0
+        self.valid[:] = False
+        self.rewards[:] = 0
+        while not env.done.all():
+            t = steps
+            live = env.active & ~env.done[:, None]
+            mask = env.action_mask()
+            for k, arr in out.obs.items():
+                self.obs[k][t] = arr
+            self.mask[t] = mask
+            if self.with_state:
+                self.state[t] = env.state()
+            self.pos_flat[t] = env.pos[..., 0] * env.w + env.pos[..., 1]
+            with torch.no_grad():
+                obs_t = {k: torch.from_numpy(v) for k, v in out.obs.items()}
+                a, logp = act(obs_t, torch.from_numpy(mask), False)
+            a_np = a.numpy()
+            self.actions[t] = a_np
+            self.logp[t] = logp.numpy()
+            self.valid[t] = live
+            was_done = env.done.copy()
+            out = env.step(a_np)
+            self.rewards[t] = out.rewards
+            self.episode_done[t] = env.done & ~was_done
+            steps += 1
+        sl = slice(0, steps)
+        return Batch(
+            obs={k: v[sl] for k, v in self.obs.items()},
+            mask=self.mask[sl],
+            actions=self.actions[sl],
+            logp=self.logp[sl],
+            rewards=self.rewards[sl],
+            valid=self.valid[sl],
+            state=self.state[sl],
+            pos_flat=self.pos_flat[sl],
+            episode_done=self.episode_done[sl],
+            completion=env.completion_step.astype(np.float64).copy(),
+            coverage=env.coverage().copy(),
+        )
+
+
+def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
+    """Monte-Carlo returns R_t = sum_k gamma^k r_{t+k} over axis 0 of rewards (T, ...)."""
+    out = np.zeros_like(rewards)
+    running = np.zeros_like(rewards[0])
+    for t in range(len(rewards) - 1, -1, -1):
+        running = rewards[t] + gamma * running
+        out[t] = running
+    return out
+
+
+def greedy_evaluation(
+    act: ActFn, task: TaskConfig, episodes: int, seed: int
+) -> tuple[float, float]:
+    """Mean completion time and coverage of `episodes` greedy episodes under the paper's
+    evaluation rule (collisions deactivate), seeds seed..seed+episodes-1."""
+    eval_task = task.with_(collision="deactivate")
+    env = CoverageEnv(eval_task, episodes)
+
+    def policy(e: CoverageEnv) -> np.ndarray:
+        obs = {g.k: torch.from_numpy(e.obs[g.k]) for g in e.groups}
+        with torch.no_grad():
+            a, _ = act(obs, torch.from_numpy(e.action_mask()), True)
+        return a.numpy()
+
+    ep = run_episodes(env, policy, seeds=seed)
+    return float(ep.completion_time.mean()), float(ep.coverage.mean())
+
+
+@dataclass
+class Curve:
+    """The training curve: one row per evaluation."""
+
+    rows: list[dict[str, float]] = field(default_factory=list)
+    started: float = field(default_factory=time.perf_counter)
+
+    def add(self, **row: float) -> None:
+        self.rows.append({"wall_s": round(time.perf_counter() - self.started, 3), **row})
+
+    def write_csv(self, path: Path) -> None:
+        if not self.rows:
+            return
+        with open(path, "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=list(self.rows[0]))
+            writer.writeheader()
+            writer.writerows(self.rows)
+
+
+def plot_curves(curves: dict[str, list[dict[str, float]]], path: Path, title: str) -> Path:
+    """The paper's training figure: mean greedy completion time over training episodes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.6), dpi=120)
+    for name, rows in curves.items():
+        if rows:
+            ax.plot([r["episodes"] for r in rows], [r["eval_completion"] for r in rows], label=name)
+    ax.set_xlabel("training episodes")
+    ax.set_ylabel("mean completion time (steps)")
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def save_checkpoint(
+    path: Path,
+    algo: str,
+    config: dict[str, Any],
+    task: TaskConfig,
+    state: dict[str, Any],
+    meta: dict[str, Any],
+) -> Path:
+    """Write a checkpoint that `torch.load(path, weights_only=True)` reads back."""
+    payload = {
+        "format": CHECKPOINT_FORMAT,
+        "algo": algo,
+        "config": _plain(config),
+        "task": _plain(task.describe()),
+        "state": state,
+        "meta": _plain(meta),
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    torch.save(payload, tmp)
+    tmp.replace(path)  # a checkpoint appears complete or not at all
+    return path
+
+
+def load_checkpoint(path: str | Path) -> dict[str, Any]:
+    """Read a checkpoint (weights only: no code is unpickled)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(
+            "policy", f"no checkpoint at {path}", "give a .pt file written by uavcover train"
+        )
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # torch raises several types for damaged files
+        raise ConfigError(
+            "policy", f"{path} is not a readable checkpoint ({type(err).__name__})"
+        ) from err
+    if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
+        raise ConfigError("policy", f"{path} is not a uavcover policy checkpoint")
+    return data
+
+
+def task_from_dict(d: dict[str, Any]) -> TaskConfig:
+    """Rebuild a TaskConfig from `TaskConfig.describe()` output."""
+    from uavcover.env.config import RewardWeights
+
+    d = dict(d)
+    d["size"] = tuple(d["size"])
+    d["sensors"] = tuple(d["sensors"])
+    d["rewards"] = RewardWeights(**d["rewards"])
+    return TaskConfig(**d)
+
+
+def _plain(value: Any) -> Any:
+    """Only primitives, lists and dicts (what weights_only loading accepts)."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.floating,)):
+        return float(value)
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def set_seed(seed: int) -> torch.Generator:
+    """Seed torch's global RNG (parameter init) and return a generator for sampling."""
+    torch.manual_seed(seed)
+    return torch.Generator().manual_seed(seed)

@@ -1,0 +1,428 @@
+"""EMAC: embedded multi-agent actor-critic (Wakilpoor et al., Algorithm 1), in one file.
+
+The paper's algorithm (`variant="paper"`): E parallel environments play a batch of
+episodes to the end; Monte-Carlo returns R_t; a centralized critic V(s) on the global
+state with loss (R_t - V(s_t))^2; the shared actor on per-sensor-type embeddings with loss
+-log pi(u|o) A + entropy bonus, A = R_t - V(s_t); the triplet loss on the embeddings; one
+pass of mini-batch updates at the end of each batch of episodes.
+
+The stronger variant (`variant="ppo"`, named `emac-ppo`) keeps the architecture and the
+triplet loss and adds what MAPPO found to matter (shared/references/rl.md, section 3):
+GAE(lambda) advantages, PPO's clipped surrogate over a few epochs, value normalization,
+and an agent-specific global state for the critic (the state plus the agent's own cell).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from uavcover.env.config import RewardWeights, TaskConfig
+from uavcover.learn.common import (
+    ActFn,
+    Batch,
+    Curve,
+    Rollout,
+    discounted_returns,
+    greedy_evaluation,
+    set_seed,
+)
+from uavcover.learn.networks import Critic, EmacActor, scatter_groups
+from uavcover.learn.triplet import sample_triplets, triplet_loss
+
+
+@dataclass(frozen=True)
+class EmacConfig:
+    """Every setting of an EMAC run (defaults: the paper's task and our choices)."""
+
+    # task (trained with the training collision rule: no-move plus penalty)
+    size: int = 16
+    """grid side M"""
+    agents: int = 3
+    """team size n"""
+    sensors: tuple[int, ...] | None = None
+    """sensor side k per agent; None = all 7"""
+    obstacle_density: float = 0.1
+    """fraction of random obstacle cells"""
+    max_steps: int = 100
+    """episode timeout"""
+    comm_delay: int = 0
+    """training-time communication delay (the paper trains without factors)"""
+    wind: float = 0.0
+    """training-time wind turbulence probability"""
+    dropout_prob: float = 0.0
+    """training-time per-step dropout probability"""
+    rewards: RewardWeights = field(default_factory=RewardWeights)
+    """reward weights of the training task"""
+    # run
+    variant: Literal["paper", "ppo"] = "paper"
+    """"paper": Monte-Carlo returns, one update pass; "ppo": GAE + clipped PPO epochs"""
+    episodes: int = 15_000
+    """training episodes (the paper trains 15,000)"""
+    envs: int = 64
+    """parallel environments E: one batch of E episodes per update"""
+    seed: int = 0
+    """seed of parameters, sampling and training instances"""
+    time_limit_s: float | None = None
+    """stop after this much wall time (None: run all episodes)"""
+    torch_threads: int = 1
+    """torch CPU threads: 1, since the networks are small and the env shares the cores"""
+    # optimisation
+    lr: float = 5e-4
+    """Adam learning rate (embeddings, actor and critic)"""
+    gamma: float = 0.98
+    """discount factor"""
+    entropy_coef: float = 0.01
+    """weight of the entropy bonus"""
+    value_coef: float = 0.5
+    """weight of the critic loss"""
+    max_grad_norm: float = 0.5
+    """gradient clipping (global norm)"""
+    minibatches: int = 4
+    """mini-batches per pass over a batch"""
+    epochs: int = 1
+    """passes over each batch ("paper": 1; the ppo preset uses 4)"""
+    gae_lambda: float = 0.95
+    """GAE lambda (variant "ppo")"""
+    clip: float = 0.2
+    """PPO ratio clipping (variant "ppo")"""
+    value_norm: bool = False
+    """normalize value targets by running statistics (the ppo preset turns it on)"""
+    agent_state: bool = False
+    """critic input = global state + own-position map (the ppo preset turns it on)"""
+    # networks
+    embed_dim: int = 64
+    """length d of the embedding every sensor type maps to"""
+    hidden: int = 64
+    """actor hidden width"""
+    critic_hidden: int = 128
+    """critic hidden width"""
+    # triplet loss (Sermanet et al. 2018 defaults where the paper is silent)
+    triplet_coef: float = 0.01
+    """weight of the triplet loss in the total loss"""
+    triplet_margin: float = 0.2
+    """margin alpha between positive and negative squared distances (L2-normalized)"""
+    triplet_buffer: int = 4
+    """negatives come from steps more than this many steps away from the anchor"""
+    triplet_batch: int = 256
+    """anchors per update"""
+    triplet_candidates: int = 8
+    """negatives sampled per anchor for semi-hard mining"""
+    # evaluation during training (the paper: every 100 episodes, 40 greedy episodes)
+    eval_every: int = 100
+    """episodes between greedy evaluations"""
+    eval_episodes: int = 40
+    """greedy episodes per evaluation"""
+
+    def task(self) -> TaskConfig:
+        """The training task."""
+        return TaskConfig(
+            size=self.size,
+            agents=self.agents,
+            sensors=self.sensors,
+            obstacle_density=self.obstacle_density,
+            max_steps=self.max_steps,
+            comm_delay=self.comm_delay,
+            wind=self.wind,
+            dropout_prob=self.dropout_prob,
+            collision="stop",
+            rewards=self.rewards,
+        )
+
+    @staticmethod
+    def ppo(**changes: Any) -> EmacConfig:
+        """The emac-ppo preset."""
+        base = dict(variant="ppo", epochs=4, value_norm=True, agent_state=True, lr=7e-4)
+        base.update(changes)
+        return EmacConfig(**base)
+
+
+@dataclass
+class TrainResult:
+    """What `train` returns: networks, curve and timing."""
+
+    actor: EmacActor
+    critic: Critic
+    curve: Curve
+    episodes: int
+    agent_steps: int
+    wall_s: float
+    config: EmacConfig
+
+    def state(self) -> dict[str, Any]:
+        return {"actor": self.actor.state_dict()}
+
+
+class RunningNorm:
+    """Running mean and variance of value targets (Welford over batches)."""
+
+    def __init__(self) -> None:
+        self.mean, self.var, self.count = 0.0, 1.0, 1e-4
+
+    def update(self, x: torch.Tensor) -> None:
+        m, v, n = float(x.mean()), float(x.var(unbiased=False)), x.numel()
+        delta, total = m - self.mean, self.count + n
+        self.mean += delta * n / total
+        self.var = (self.var * self.count + v * n + delta**2 * self.count * n / total) / total
+        self.count = total
+
+    @property
+    def std(self) -> float:
+        return max(self.var, 1e-8) ** 0.5
+
+
+def make_act(
+    actor: EmacActor, groups: list[tuple[int, np.ndarray]], n: int, gen: torch.Generator
+) -> ActFn:
+    """The rollout's act function: sample (or argmax) the shared actor on embeddings."""
+
+    single = len(groups) == 1
+
+    def act(obs: dict[int, torch.Tensor], mask: torch.Tensor, greedy: bool):
+        embs = actor.embeddings(obs)
+        # one sensor type: its agents are 0..n-1 in order, no scatter needed
+        emb = next(iter(embs.values())) if single else scatter_groups(embs, groups, n)
+        logits = actor.logits(emb, mask)
+        logp_all = F.log_softmax(logits, dim=-1)
+        if greedy:
+            a = logits.argmax(dim=-1)
+        else:
+            flat = logp_all.exp().reshape(-1, logits.shape[-1])
+            a = torch.multinomial(flat, 1, generator=gen).reshape(logits.shape[:-1])
+        return a, logp_all.gather(-1, a[..., None]).squeeze(-1)
+
+    return act
+
+
+def train(
+    config: EmacConfig, progress: Callable[[dict[str, float]], None] | None = None
+) -> TrainResult:
+    """Train EMAC under `config`; `progress` is called after every batch with its stats."""
+    torch.set_num_threads(config.torch_threads)
+    gen = set_seed(config.seed)
+    task = config.task()
+    rollout = Rollout(task, config.envs, with_state=True)
+    env = rollout.env
+    groups = rollout.groups
+    n, hw = task.agents, task.height * task.width
+    actor = EmacActor({g.k: g.obs_dim for g in env.groups}, config.embed_dim, config.hidden)
+    critic = Critic(
+        env.state_dim, config.critic_hidden, agent_cells=hw if config.agent_state else 0
+    )
+    params = list(actor.parameters()) + list(critic.parameters())
+    optim = torch.optim.Adam(params, lr=config.lr, eps=1e-5)
+    act = make_act(actor, groups, n, gen)
+    norm = RunningNorm()
+    curve = Curve()
+    episodes = agent_steps = 0
+    next_eval = 0
+    start = time.perf_counter()
+    iteration = 0
+    while episodes < config.episodes:
+        if config.time_limit_s is not None and time.perf_counter() - start > config.time_limit_s:
+            break
+        # evaluate (the paper's curve: greedy episodes every eval_every training episodes)
+        if episodes >= next_eval:
+            comp, cov = greedy_evaluation(act, task, config.eval_episodes, seed=10_000_000)
+            curve.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
+            next_eval += config.eval_every
+
+        # collect rollout: one batch of E episodes played to the end
+        batch = rollout.collect(act, seed=config.seed * 1_000_003 + iteration * config.envs)
+        iteration += 1
+        episodes += config.envs
+        agent_steps += batch.agent_steps
+
+        # compute returns and advantages
+        data = _flatten(batch, groups, n)
+        with torch.no_grad():
+            values = _values(critic, data, batch)
+            if config.value_norm:
+                values = values * norm.std + norm.mean
+        if config.variant == "paper":
+            returns_grid = discounted_returns(batch.rewards, config.gamma)
+            returns = torch.from_numpy(returns_grid[data["t"], data["e"], data["i"]])
+            adv = returns - values
+        else:
+            adv, returns = _gae(batch, data, values, config)
+        if config.value_norm:
+            norm.update(returns)
+        stats = _update(
+            actor, critic, optim, params, data, batch, adv, returns, norm, gen, config, hw
+        )
+
+        # log
+        stats.update(
+            episodes=episodes,
+            agent_steps=agent_steps,
+            completion=float(batch.completion.mean()),
+            coverage=float(batch.coverage.mean()),
+            wall_s=time.perf_counter() - start,
+        )
+        if progress is not None:
+            progress(stats)
+    comp, cov = greedy_evaluation(act, task, config.eval_episodes, seed=10_000_000)
+    curve.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
+    return TrainResult(
+        actor, critic, curve, episodes, agent_steps, time.perf_counter() - start, config
+    )
+
+
+def _flatten(batch: Batch, groups: list[tuple[int, np.ndarray]], n: int) -> dict[str, Any]:
+    """Valid (t, e, agent) entries, grouped by sensor type, as torch tensors."""
+    parts: dict[str, list[np.ndarray]] = {"t": [], "e": [], "i": [], "g": [], "local": []}
+    obs = {}
+    for gi, (k, agents) in enumerate(groups):
+        t, e, slot = np.nonzero(batch.valid[:, :, agents])
+        obs[k] = torch.from_numpy(batch.obs[k][t, e, slot])
+        parts["t"].append(t)
+        parts["e"].append(e)
+        parts["i"].append(agents[slot])
+        parts["g"].append(np.full(len(t), gi))
+        parts["local"].append(np.arange(len(t)))
+    data: dict[str, Any] = {key: np.concatenate(v) for key, v in parts.items()}
+    data["obs"] = obs
+    data["actions"] = torch.from_numpy(batch.actions[data["t"], data["e"], data["i"]])
+    data["mask"] = torch.from_numpy(batch.mask[data["t"], data["e"], data["i"]])
+    data["logp"] = torch.from_numpy(batch.logp[data["t"], data["e"], data["i"]])
+    data["groups"] = groups
+    return data
+
+
+def _values(critic: Critic, data: dict[str, Any], batch: Batch, sel: np.ndarray | None = None):
+    """Critic values of the flattened entries sel (all when None); each distinct state is
+    encoded once, however many agents share it."""
+    t, e, i = data["t"], data["e"], data["i"]
+    if sel is not None:
+        t, e, i = t[sel], e[sel], i[sel]
+    keys = t * batch.state.shape[1] + e
+    uniq, which = np.unique(keys, return_inverse=True)
+    states = torch.from_numpy(
+        batch.state[uniq // batch.state.shape[1], uniq % batch.state.shape[1]]
+    )
+    cell = torch.from_numpy(batch.pos_flat[t, e, i]) if critic.cell is not None else None
+    return critic(states, torch.from_numpy(which), cell)
+
+
+def _gae(batch: Batch, data: dict[str, Any], values: torch.Tensor, config: EmacConfig):
+    """GAE(lambda) on the (T, E, n) grid; an entry's episode ends where it stops being valid."""
+    t_len, e_len, n = batch.valid.shape
+    v = np.zeros((t_len + 1, e_len, n), np.float32)
+    v[data["t"], data["e"], data["i"]] = values.numpy()
+    valid = batch.valid
+    nxt = np.zeros_like(valid)
+    nxt[:-1] = valid[1:]
+    adv = np.zeros((t_len, e_len, n), np.float32)
+    last = np.zeros((e_len, n), np.float32)
+    for t in range(t_len - 1, -1, -1):
+        cont = nxt[t].astype(np.float32)  # the agent acts again at t+1
+        delta = batch.rewards[t] + config.gamma * v[t + 1] * cont - v[t]
+        last = delta + config.gamma * config.gae_lambda * cont * last
+        adv[t] = last * valid[t]
+    a = torch.from_numpy(adv[data["t"], data["e"], data["i"]])
+    return a, a + values
+
+
+def _embed_entries(actor: EmacActor, data: dict[str, Any], sel: np.ndarray) -> torch.Tensor:
+    """Embeddings (len(sel), d) of the flattened entries sel."""
+    out = torch.zeros((len(sel), actor.embed_dim))
+    g_of = data["g"][sel]
+    for gi, (k, _) in enumerate(data["groups"]):
+        rows = np.flatnonzero(g_of == gi)
+        if len(rows):
+            out[torch.from_numpy(rows)] = actor.embed[str(k)](
+                data["obs"][k][data["local"][sel[rows]]]
+            )
+    return out
+
+
+def _embed_grid(actor: EmacActor, batch: Batch, groups, tei: torch.Tensor) -> torch.Tensor:
+    """Embeddings of agents at (t, e, i) index triples (..., 3) read from the batch grid."""
+    flat = tei.reshape(-1, 3).numpy()
+    out = torch.zeros((len(flat), actor.embed_dim))
+    n = sum(len(a) for _, a in groups)
+    for k, agents in groups:
+        slot_of = np.full(n, -1)
+        slot_of[agents] = np.arange(len(agents))
+        rows = np.flatnonzero(slot_of[flat[:, 2]] >= 0)
+        if len(rows):
+            x = torch.from_numpy(batch.obs[k][flat[rows, 0], flat[rows, 1], slot_of[flat[rows, 2]]])
+            out[torch.from_numpy(rows)] = actor.embed[str(k)](x)
+    return out.reshape(*tei.shape[:-1], actor.embed_dim)
+
+
+def _update(actor, critic, optim, params, data, batch, adv, returns, norm, gen, config, hw):
+    """Mini-batch updates of actor, embeddings and critic on one batch; returns loss stats."""
+    total = len(adv)
+    ppo = config.variant == "ppo"
+    if ppo:
+        adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+    targets = (returns - norm.mean) / norm.std if config.value_norm else returns
+    stats = {"loss/actor": 0.0, "loss/critic": 0.0, "loss/triplet": 0.0, "loss/entropy": 0.0}
+    updates = 0
+    valid_grid = torch.from_numpy(batch.valid)
+    for _ in range(config.epochs):
+        order = torch.randperm(total, generator=gen).numpy()
+        for sel in np.array_split(order, config.minibatches):
+            if len(sel) == 0:
+                continue
+            emb = _embed_entries(actor, data, sel)
+            logits = actor.logits(emb, data["mask"][sel])
+            logp_all = F.log_softmax(logits, dim=-1)
+            logp = logp_all.gather(-1, data["actions"][sel][:, None]).squeeze(-1)
+            entropy = -(logp_all.exp() * logp_all).sum(-1).mean()
+            a = adv[sel]
+            if ppo:
+                ratio = (logp - data["logp"][sel]).exp()
+                pg = -torch.min(ratio * a, ratio.clamp(1 - config.clip, 1 + config.clip) * a).mean()
+            else:
+                pg = -(logp * a).mean()
+            value = _values(critic, data, batch, sel)
+            v_loss = F.mse_loss(value, targets[sel])
+            trip = torch.zeros(())
+            if config.triplet_coef > 0:
+                picked = sample_triplets(
+                    valid_grid,
+                    max(8, config.triplet_batch // config.minibatches),
+                    config.triplet_buffer,
+                    config.triplet_candidates,
+                    gen,
+                )
+                if picked is not None:
+                    anc, pos, neg = picked
+                    trip = triplet_loss(
+                        _embed_grid(actor, batch, data["groups"], anc),
+                        _embed_grid(actor, batch, data["groups"], pos),
+                        _embed_grid(actor, batch, data["groups"], neg),
+                        config.triplet_margin,
+                    )
+            loss = (
+                pg
+                + config.value_coef * v_loss
+                - config.entropy_coef * entropy
+                + config.triplet_coef * trip
+            )
+            optim.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(params, config.max_grad_norm)
+            optim.step()
+            stats["loss/actor"] += float(pg.detach())
+            stats["loss/critic"] += float(v_loss.detach())
+            stats["loss/triplet"] += float(trip.detach())
+            stats["loss/entropy"] += float(entropy.detach())
+            updates += 1
+    return {k: v / max(updates, 1) for k, v in stats.items()}
+
+
+def config_dict(config: EmacConfig) -> dict[str, Any]:
+    """The config as plain data (for checkpoints and reports)."""
+    out = asdict(config)
+    out["sensors"] = list(config.sensors) if config.sensors is not None else None
+    out["rewards"] = asdict(config.rewards)
+    return out

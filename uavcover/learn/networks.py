@@ -1,0 +1,122 @@
+"""Networks of the learned planners (torch).
+
+EMAC (paper, "Technical Approach"): one fully connected embedding network per sensor type
+maps that type's observation to a fixed-length vector; one actor, shared by every agent,
+acts on the embedding; a centralized critic V(s) reads the global state (training only).
+IAC and IQL give every agent its own networks on its own observation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch import nn
+
+from uavcover.env.actions import NUM_ACTIONS
+
+NEG_INF = -1e9  # logit of a masked action (finite, so that masked entropies stay finite)
+
+
+def mlp(sizes: list[int], out_gain: float = 1.0) -> nn.Sequential:
+    """Tanh MLP with orthogonal init (the PPO implementation details); last layer linear."""
+    layers: list[nn.Module] = []
+    for i in range(len(sizes) - 1):
+        lin = nn.Linear(sizes[i], sizes[i + 1])
+        last = i == len(sizes) - 2
+        nn.init.orthogonal_(lin.weight, out_gain if last else np.sqrt(2))
+        nn.init.zeros_(lin.bias)
+        layers.append(lin)
+        if not last:
+            layers.append(nn.Tanh())
+    return nn.Sequential(*layers)
+
+
+class EmacActor(nn.Module):
+    """Embeddings per sensor type k plus the shared actor.
+
+    obs_dims: {k: observation length}; embed_dim d; hidden: actor width.
+    """
+
+    def __init__(self, obs_dims: dict[int, int], embed_dim: int = 128, hidden: int = 128) -> None:
+        super().__init__()
+        self.obs_dims = dict(obs_dims)
+        self.embed_dim = embed_dim
+        # "The embedding network is a fully connected layer" (paper); ReLU keeps it simple.
+        self.embed = nn.ModuleDict(
+            {
+                str(k): nn.Sequential(nn.Linear(dim, embed_dim), nn.ReLU())
+                for k, dim in obs_dims.items()
+            }
+        )
+        self.actor = mlp([embed_dim, hidden, hidden, NUM_ACTIONS], out_gain=0.01)
+
+    def embeddings(self, obs: dict[int, torch.Tensor]) -> dict[int, torch.Tensor]:
+        """k -> (..., d) embeddings of that type's observations (..., obs_dim(k))."""
+        return {k: self.embed[str(k)](x) for k, x in obs.items()}
+
+    def logits(self, emb: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+        """Action logits (..., 9) from embeddings (..., d); masked actions get NEG_INF."""
+        out = self.actor(emb)
+        if mask is not None:
+            out = torch.where(mask, out, torch.full_like(out, NEG_INF))
+        return out
+
+
+class Critic(nn.Module):
+    """The centralized critic: V(s) on the global state (paper), or V(s, i) (agent_cells > 0).
+
+    The state is encoded once per (step, environment); an agent-specific value adds a
+    learned vector for the agent's own cell (MAPPO's agent-specific global state) before
+    the value head, so the expensive part is not repeated for every agent.
+    """
+
+    def __init__(self, state_dim: int, hidden: int = 128, agent_cells: int = 0) -> None:
+        super().__init__()
+        self.encode = mlp([state_dim, hidden, hidden])
+        self.agent_cells = agent_cells
+        extra = 32 if agent_cells else 0
+        self.cell = nn.Embedding(agent_cells, extra) if agent_cells else None
+        self.head = mlp([hidden + extra, hidden, 1], out_gain=1.0)
+
+    def forward(
+        self,
+        state: torch.Tensor,
+        which: torch.Tensor | None = None,
+        cell: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """Values (B,) for B entries; state (U, S) holds the distinct states, `which` (B,)
+        the state of each entry (None: one entry per state), `cell` (B,) the agent's cell."""
+        h = torch.tanh(self.encode(state))
+        if which is not None:
+            h = h[which]
+        if self.cell is not None:
+            h = torch.cat([h, self.cell(cell)], dim=-1)
+        return self.head(h).squeeze(-1)
+
+
+class PerAgentActorCritic(nn.Module):
+    """IAC: agent i has its own actor and critic on its own observation, nothing shared."""
+
+    def __init__(self, obs_dims: list[int], hidden: int = 128) -> None:
+        super().__init__()
+        self.actors = nn.ModuleList([mlp([d, hidden, hidden, NUM_ACTIONS], 0.01) for d in obs_dims])
+        self.critics = nn.ModuleList([mlp([d, hidden, hidden, 1], 1.0) for d in obs_dims])
+
+
+class PerAgentQ(nn.Module):
+    """IQL: agent i has its own deep Q-network on its own observation."""
+
+    def __init__(self, obs_dims: list[int], hidden: int = 128) -> None:
+        super().__init__()
+        self.q = nn.ModuleList([mlp([d, hidden, hidden, NUM_ACTIONS], 1.0) for d in obs_dims])
+
+
+def scatter_groups(
+    per_group: dict[int, torch.Tensor], groups: list[tuple[int, np.ndarray]], n: int
+) -> torch.Tensor:
+    """Assemble per-group tensors (..., n_k, F) into one (..., n, F) in agent order."""
+    first = next(iter(per_group.values()))
+    out = first.new_zeros((*first.shape[:-2], n, first.shape[-1]))
+    for k, agents in groups:
+        out[..., torch.as_tensor(agents), :] = per_group[k]
+    return out

@@ -1,0 +1,166 @@
+"""Learned planners: a trained checkpoint acting through the one planner interface.
+
+`LearnedPlanner(policy="builtin:emac-16")` loads a checkpoint (a path, or `builtin:NAME`
+for the policies shipped as package data) and acts greedily (argmax over valid actions)
+unless `sample=True`. EMAC's observation does not depend on the grid or the team size, so
+one EMAC policy plans any area and team; a sensor size the checkpoint has no embedding for
+is served by the nearest trained size, its terrain window centre-cropped or zero-padded
+(near and far fields are identical for every k). IAC and IQL checkpoints have one network
+per agent and serve only teams of the size they were trained with.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from uavcover.env.core import CoverageEnv
+from uavcover.env.observe import obs_dim
+from uavcover.errors import ConfigError
+from uavcover.learn.common import load_checkpoint
+from uavcover.learn.networks import NEG_INF, EmacActor, PerAgentActorCritic, PerAgentQ
+
+BUILTIN_PREFIX = "builtin:"
+
+
+def builtin_names() -> list[str]:
+    """Names of the shipped policies."""
+    folder = resources.files("uavcover.learn") / "builtin"
+    return sorted(p.name.removesuffix(".pt") for p in folder.iterdir() if p.name.endswith(".pt"))
+
+
+def resolve_policy(spec: str) -> Path:
+    """The checkpoint file of a policy spec: `builtin:NAME` or a path."""
+    if spec.startswith(BUILTIN_PREFIX):
+        name = spec[len(BUILTIN_PREFIX) :]
+        path = Path(str(resources.files("uavcover.learn") / "builtin" / f"{name}.pt"))
+        if not path.is_file():
+            known = ", ".join(builtin_names()) or "none shipped"
+            raise ConfigError("policy", f"no builtin policy {name!r}", f"use one of: {known}")
+        return path
+    return Path(spec)
+
+
+class LoadedPolicy:
+    """A checkpoint's networks, rebuilt and in eval mode."""
+
+    def __init__(self, spec: str) -> None:
+        self.spec = spec
+        data = load_checkpoint(resolve_policy(spec))
+        self.algo: str = data["algo"]
+        self.config: dict[str, Any] = data["config"]
+        self.task: dict[str, Any] = data["task"]
+        self.meta: dict[str, Any] = data["meta"]
+        cfg = self.config
+        near, far = self.task["near_field"], self.task["far_field"]
+        sensors = self.task["sensors"]
+        self.near_field, self.far_field = near, far
+        dims = {k: obs_dim(k, near, far) for k in sorted(set(sensors))}
+        if self.algo in ("emac", "emac-ppo"):
+            self.net: Any = EmacActor(dims, cfg["embed_dim"], cfg["hidden"])
+            self.net.load_state_dict(data["state"]["actor"])
+        elif self.algo == "iac":
+            self.net = PerAgentActorCritic([dims[k] for k in sensors], cfg["hidden"])
+            self.net.load_state_dict(data["state"]["nets"])
+        elif self.algo == "iql":
+            self.net = PerAgentQ([dims[k] for k in sensors], cfg["hidden"])
+            self.net.load_state_dict(data["state"]["nets"])
+        else:
+            raise ConfigError("policy", f"{spec}: unknown algorithm {self.algo!r} in checkpoint")
+        self.net.eval()
+        self.sensors: list[int] = list(sensors)
+
+
+class LearnedPlanner:
+    """The planner interface over a trained policy (see the module docstring)."""
+
+    learned = True
+
+    def __init__(
+        self,
+        policy: str = "builtin:emac-16",
+        sample: bool = False,
+        seed: int = 0,
+        name: str = "emac",
+    ) -> None:
+        self.name = name
+        self.policy = LoadedPolicy(policy)
+        self.sample = sample
+        self.gen = torch.Generator().manual_seed(seed)
+        self._plan: list[tuple[int, int, np.ndarray]] = []
+
+    def reset(self, env: CoverageEnv) -> None:
+        cfg = env.config
+        pol = self.policy
+        if (cfg.near_field, cfg.far_field) != (pol.near_field, pol.far_field):
+            raise ConfigError(
+                "policy",
+                f"{pol.spec} was trained with near/far fields {pol.near_field}/{pol.far_field}, "
+                f"the task has {cfg.near_field}/{cfg.far_field}",
+            )
+        if pol.algo in ("iac", "iql") and list(cfg.sensors) != pol.sensors:  # type: ignore[arg-type]
+            raise ConfigError(
+                "policy",
+                f"{pol.spec} ({pol.algo}) has one network per agent for sensors {pol.sensors}; "
+                f"the task has {list(cfg.sensors)}",  # type: ignore[arg-type]
+                "train it for this team, or use an EMAC policy",
+            )
+        trained = sorted(set(pol.sensors))
+        # For each sensor group of the env: which trained k serves it.
+        self._plan = [
+            (g.k, min(trained, key=lambda t, k=g.k: (abs(t - k), -t)), g.agents) for g in env.groups
+        ]
+
+    def __call__(self, env: CoverageEnv) -> np.ndarray:
+        mask = torch.from_numpy(env.action_mask())
+        with torch.no_grad():
+            logits = self._logits(env)
+        logits = torch.where(mask, logits, torch.full_like(logits, NEG_INF))
+        if self.sample and self.policy.algo != "iql":
+            probs = torch.softmax(logits, -1).reshape(-1, logits.shape[-1])
+            return (
+                torch.multinomial(probs, 1, generator=self.gen).reshape(logits.shape[:-1]).numpy()
+            )
+        return logits.argmax(-1).numpy()
+
+    def _logits(self, env: CoverageEnv) -> torch.Tensor:
+        e, n = env.num_envs, env.n
+        net = self.policy.net
+        if self.policy.algo in ("iac", "iql"):
+            heads = net.actors if self.policy.algo == "iac" else net.q
+            out = torch.zeros((e, n, 9))
+            for k, _, agents in self._plan:
+                obs = torch.from_numpy(env.obs[k])
+                for slot, i in enumerate(agents):
+                    out[:, i] = heads[int(i)](obs[:, slot])
+            return out
+        emb = torch.zeros((e, n, net.embed_dim))
+        for k, k_net, agents in self._plan:
+            obs = adapt_sensor(env.obs[k], k, k_net)
+            emb[:, torch.from_numpy(agents)] = net.embed[str(k_net)](torch.from_numpy(obs))
+        return net.logits(emb)
+
+
+def adapt_sensor(obs: np.ndarray, k: int, k_net: int) -> np.ndarray:
+    """Observations (..., obs_dim(k)) re-cut for a network trained on k_net x k_net terrain.
+
+    The terrain window is centre-cropped (k > k_net) or zero-padded (k < k_net: cells the
+    sensor does not see read as free); the rest of the vector is unchanged.
+    """
+    if k == k_net:
+        return obs
+    terrain = obs[..., : k * k].reshape(*obs.shape[:-1], k, k)
+    rest = obs[..., k * k :]
+    if k > k_net:
+        lo = (k - k_net) // 2
+        terrain = terrain[..., lo : lo + k_net, lo : lo + k_net]
+    else:
+        lo = (k_net - k) // 2
+        pad = [(0, 0)] * (terrain.ndim - 2) + [(lo, lo), (lo, lo)]
+        terrain = np.pad(terrain, pad)
+    flat = terrain.reshape(*obs.shape[:-1], k_net * k_net)
+    return np.ascontiguousarray(np.concatenate([flat, rest], axis=-1), dtype=np.float32)

@@ -1,0 +1,101 @@
+"""`uavcover train`: run one algorithm with a progress bar and write its outputs.
+
+Outputs in DIR: `policy.pt` (checkpoint with its config; `torch.load(weights_only=True)`),
+`curve.csv` (every eval_every episodes: mean completion time and coverage of greedy
+episodes), `curve.png` (the paper's training figure) and `train.json` (settings, timing,
+throughput).
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+from dataclasses import fields
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from uavcover.learn import emac, iac, iql
+from uavcover.learn.common import plot_curves, save_checkpoint
+
+ALGORITHMS = ("emac", "emac-ppo", "iac", "iql")
+
+
+def make_config(algo: str, **settings: Any):
+    """The config dataclass of `algo` with `settings` (None values keep the defaults)."""
+    settings = {k: v for k, v in settings.items() if v is not None}
+    if algo == "emac":
+        cls, build = emac.EmacConfig, emac.EmacConfig
+    elif algo == "emac-ppo":
+        cls, build = emac.EmacConfig, emac.EmacConfig.ppo
+    elif algo == "iac":
+        cls, build = iac.IacConfig, iac.IacConfig
+    elif algo == "iql":
+        cls, build = iql.IqlConfig, iql.IqlConfig
+    else:
+        from uavcover.errors import ConfigError
+
+        raise ConfigError(
+            "algo", f"unknown algorithm {algo!r}", f"use one of {', '.join(ALGORITHMS)}"
+        )
+    names = {f.name for f in fields(cls)}
+    unknown = sorted(set(settings) - names)
+    if unknown:
+        from uavcover.errors import ConfigError
+
+        raise ConfigError("train", f"{algo} has no setting {unknown[0]!r}")
+    if "sensors" in settings and settings["sensors"] is not None:
+        settings["sensors"] = tuple(settings["sensors"])
+    cfg = build(**settings)
+    cfg.task()  # validate the task now, before any work
+    return cfg
+
+
+def run(algo: str, config: Any, out: Path, show_progress: bool = True) -> dict[str, Any]:
+    """Train `algo` with `config`, write the outputs into `out`, return the summary."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    module = {"emac": emac, "emac-ppo": emac, "iac": iac, "iql": iql}[algo]
+    out.mkdir(parents=True, exist_ok=True)
+    with Progress(
+        TextColumn(f"[bold]{algo}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("episodes  completion {task.fields[completion]:.1f}"),
+        TextColumn("coverage {task.fields[coverage]:.3f}"),
+        TimeElapsedColumn(),
+        disable=not show_progress,
+    ) as bar:
+        task_id = bar.add_task(
+            "train", total=config.episodes, completion=float("nan"), coverage=0.0
+        )
+
+        def progress(stats: dict[str, float]) -> None:
+            bar.update(
+                task_id,
+                completed=stats["episodes"],
+                completion=stats["completion"],
+                coverage=stats["coverage"],
+            )
+
+        result = module.train(config, progress)
+    task = config.task()
+    meta = {
+        "episodes": result.episodes,
+        "agent_steps": result.agent_steps,
+        "wall_s": round(result.wall_s, 2),
+        "agent_steps_per_s": round(result.agent_steps / max(result.wall_s, 1e-9), 1),
+        "torch": torch.__version__,
+        "python": platform.python_version(),
+        "final_eval_completion": result.curve.rows[-1]["eval_completion"],
+        "final_eval_coverage": result.curve.rows[-1]["eval_coverage"],
+    }
+    save_checkpoint(out / "policy.pt", algo, module.config_dict(config), task, result.state(), meta)
+    result.curve.write_csv(out / "curve.csv")
+    plot_curves(
+        {algo: result.curve.rows}, out / "curve.png", f"{algo} on {task.height}x{task.width}"
+    )
+    summary = {"algo": algo, "config": module.config_dict(config), "task": task.describe(), **meta}
+    (out / "train.json").write_text(json.dumps(summary, indent=2))
+    return summary
