@@ -30,8 +30,9 @@ class Battery:
         """Charge drawn so far."""
         return (1.0 - self.frac) * _CAPACITY_MAH
 
-    def drain(self, dt_s: float, armed: bool, on_ground: bool, airspeed_m_s: float,
-              flight_time_s: float) -> None:
+    def drain(
+        self, dt_s: float, armed: bool, on_ground: bool, airspeed_m_s: float, flight_time_s: float
+    ) -> None:
         """Draw `dt_s` seconds of power; a full pack lasts `flight_time_s` of hover."""
         if not armed:
             self.current_a = 0.0

@@ -21,25 +21,60 @@ from sim.server import Simulator
 __all__ = ["bench_sim", "print_report", "square_mission"]
 
 
-def square_mission(lat_deg: float, lon_deg: float, side_m: float, alt_m: float,
-                   laps: int = 1) -> list[MissionItem]:
+def square_mission(
+    lat_deg: float, lon_deg: float, side_m: float, alt_m: float, laps: int = 1
+) -> list[MissionItem]:
     """Takeoff, `laps` squares of `side_m` north-east of the point, RTL (frame 6 items)."""
     dlat = side_m / 111_320.0
     dlon = dlat / math.cos(math.radians(lat_deg))
     corners = [(dlat, 0.0), (dlat, dlon), (0.0, dlon), (0.0, 0.0)] * laps
-    items = [MissionItem(0, 6, 22, 1, 1, 0.0, 0.0, 0.0, math.nan, round(lat_deg * 1e7),
-                         round(lon_deg * 1e7), alt_m, MISSION)]
+    items = [
+        MissionItem(
+            0,
+            6,
+            22,
+            1,
+            1,
+            0.0,
+            0.0,
+            0.0,
+            math.nan,
+            round(lat_deg * 1e7),
+            round(lon_deg * 1e7),
+            alt_m,
+            MISSION,
+        )
+    ]
     for a, b in corners:
-        items.append(MissionItem(len(items), 6, 16, 0, 1, 0.0, 0.0, 0.0, math.nan,
-                                 round((lat_deg + a) * 1e7), round((lon_deg + b) * 1e7), alt_m,
-                                 MISSION))
+        items.append(
+            MissionItem(
+                len(items),
+                6,
+                16,
+                0,
+                1,
+                0.0,
+                0.0,
+                0.0,
+                math.nan,
+                round((lat_deg + a) * 1e7),
+                round((lon_deg + b) * 1e7),
+                alt_m,
+                MISSION,
+            )
+        )
     items.append(MissionItem(len(items), 2, 20, 0, 1, 0.0, 0.0, 0.0, 0.0, 0, 0, 0.0, MISSION))
     return items
 
 
-def bench_sim(vehicles: int = 8, sim_seconds: float = 300.0, telemetry_hz: float = 10.0,
-              wind_speed_m_s: float = 4.0, signing_key: bytes | None = None,
-              seed: int = 0) -> dict:
+def bench_sim(
+    vehicles: int = 8,
+    sim_seconds: float = 300.0,
+    telemetry_hz: float = 10.0,
+    wind_speed_m_s: float = 4.0,
+    signing_key: bytes | None = None,
+    seed: int = 0,
+) -> dict:
     """Run the benchmark; a dict of figures (`realtime_factor`, `vehicles`, ...)."""
     sink = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sink.bind(("127.0.0.1", 0))
@@ -47,17 +82,26 @@ def bench_sim(vehicles: int = 8, sim_seconds: float = 300.0, telemetry_hz: float
     sink.setblocking(False)
     sink_port = sink.getsockname()[1]
     config = SimConfig(
-        vehicles=vehicles, lockstep=True, telemetry_hz=telemetry_hz, seed=seed,
+        vehicles=vehicles,
+        lockstep=True,
+        telemetry_hz=telemetry_hz,
+        seed=seed,
         wind=WindConfig(speed_m_s=wind_speed_m_s, from_deg=270.0, turbulence=0.2),
-        ports=PortPlan(offboard_bind_base=0, offboard_remote_base=None, gcs_bind_base=0,
-                       gcs_remote_port=sink_port),
-        signing_key=signing_key)
+        ports=PortPlan(
+            offboard_bind_base=0,
+            offboard_remote_base=None,
+            gcs_bind_base=0,
+            gcs_remote_port=sink_port,
+        ),
+        signing_key=signing_key,
+    )
     received = 0
     received_bytes = 0
     with Simulator(config) as sim:
         for v in sim.vehicles:
-            v.mission.install(MISSION, square_mission(v.home_lat_deg, v.home_lon_deg, 200.0,
-                                                      30.0, laps=10))
+            v.mission.install(
+                MISSION, square_mission(v.home_lat_deg, v.home_lon_deg, 200.0, 30.0, laps=10)
+            )
             v.arm()
             v.set_mode(Mode.MISSION)
         chunk_s = 0.25  # drain the ground socket often enough that it never overflows
@@ -101,14 +145,24 @@ def bench_sim(vehicles: int = 8, sim_seconds: float = 300.0, telemetry_hz: float
 
 def print_report(result: dict) -> None:
     """Print the figures for a person."""
-    print(f"sim benchmark: {result['vehicles']} vehicles, {result['telemetry_hz']:g} Hz "
-          f"position/attitude telemetry, {result['sim_seconds']:g} simulated s"
-          f"{' (signed)' if result['signed'] else ''}")
-    print(f"  wall time          {result['wall_seconds']:.2f} s "
-          f"(cpu {result['cpu_seconds']:.2f} s, one thread)")
-    print(f"  real-time factor   {result['realtime_factor']:.1f}x wall, "
-          f"{result['cpu_realtime_factor']:.1f}x per cpu second (goal: >= 50x for 8 vehicles)")
-    print(f"  datagrams sent {result['datagrams_sent']}, received "
-          f"{result['datagrams_received']} ({result['datagrams_per_wall_second']:.0f}/s wall)")
-    print(f"  mission items reached {result['items_reached']}, "
-          f"airborne at end {result['airborne_at_end']}")
+    print(
+        f"sim benchmark: {result['vehicles']} vehicles, {result['telemetry_hz']:g} Hz "
+        f"position/attitude telemetry, {result['sim_seconds']:g} simulated s"
+        f"{' (signed)' if result['signed'] else ''}"
+    )
+    print(
+        f"  wall time          {result['wall_seconds']:.2f} s "
+        f"(cpu {result['cpu_seconds']:.2f} s, one thread)"
+    )
+    print(
+        f"  real-time factor   {result['realtime_factor']:.1f}x wall, "
+        f"{result['cpu_realtime_factor']:.1f}x per cpu second (goal: >= 50x for 8 vehicles)"
+    )
+    print(
+        f"  datagrams sent {result['datagrams_sent']}, received "
+        f"{result['datagrams_received']} ({result['datagrams_per_wall_second']:.0f}/s wall)"
+    )
+    print(
+        f"  mission items reached {result['items_reached']}, "
+        f"airborne at end {result['airborne_at_end']}"
+    )

@@ -54,8 +54,12 @@ class PortPlan:
     @classmethod
     def ephemeral(cls) -> PortPlan:
         """One link per vehicle on an ephemeral port, answering only who talks to it."""
-        return cls(offboard_bind_base=0, offboard_remote_base=None, gcs_bind_base=None,
-                   gcs_remote_port=None)
+        return cls(
+            offboard_bind_base=0,
+            offboard_remote_base=None,
+            gcs_bind_base=None,
+            gcs_remote_port=None,
+        )
 
 
 @dataclass(frozen=True)

@@ -50,8 +50,12 @@ def check_failsafes(v: Vehicle) -> None:
         elif inside:
             latched.discard("fence")
     last = v.last_gcs_heartbeat_link_s
-    if (int(p["NAV_DLL_ACT"]) == _RTL_ACTION and last is not None and "link" not in latched
-            and v.link_time_s - last > p["COM_DL_LOSS_T"]):
+    if (
+        int(p["NAV_DLL_ACT"]) == _RTL_ACTION
+        and last is not None
+        and "link" not in latched
+        and v.link_time_s - last > p["COM_DL_LOSS_T"]
+    ):
         latched.add("link")
         v.statustext(M.MAV_SEVERITY_CRITICAL, "Data link lost: returning to launch")
         _return(v)

@@ -41,8 +41,9 @@ class Geofence:
     exclusion_circles: list[tuple[Point, float]] = field(default_factory=list)
 
     @classmethod
-    def from_items(cls, items: Sequence[MissionItem],
-                   to_local: Callable[[float, float], Point]) -> Geofence:
+    def from_items(
+        cls, items: Sequence[MissionItem], to_local: Callable[[float, float], Point]
+    ) -> Geofence:
         """Build from fence items; a polygon's vertices share param1 = vertex count."""
         fence = cls()
         i = 0
@@ -50,26 +51,35 @@ class Geofence:
             it = items[i]
             if it.command in (_POLY_IN, _POLY_OUT):
                 count = max(int(it.param1), 3)
-                vertices = [to_local(v.lat_deg, v.lon_deg) for v in items[i:i + count]
-                            if v.command == it.command]
-                target = fence.inclusion_polygons if it.command == _POLY_IN \
-                    else fence.exclusion_polygons
+                vertices = [
+                    to_local(v.lat_deg, v.lon_deg)
+                    for v in items[i : i + count]
+                    if v.command == it.command
+                ]
+                target = (
+                    fence.inclusion_polygons if it.command == _POLY_IN else fence.exclusion_polygons
+                )
                 if len(vertices) >= 3:
                     target.append(vertices)
                 i += count
                 continue
             if it.command in (_CIRCLE_IN, _CIRCLE_OUT):
                 circle = (to_local(it.lat_deg, it.lon_deg), float(it.param1))
-                (fence.inclusion_circles if it.command == _CIRCLE_IN
-                 else fence.exclusion_circles).append(circle)
+                (
+                    fence.inclusion_circles if it.command == _CIRCLE_IN else fence.exclusion_circles
+                ).append(circle)
             i += 1
         return fence
 
     @property
     def empty(self) -> bool:
         """No zones at all."""
-        return not (self.inclusion_polygons or self.exclusion_polygons
-                    or self.inclusion_circles or self.exclusion_circles)
+        return not (
+            self.inclusion_polygons
+            or self.exclusion_polygons
+            or self.inclusion_circles
+            or self.exclusion_circles
+        )
 
     def contains(self, east_m: float, north_m: float) -> bool:
         """Whether the point is allowed by the fence."""
@@ -83,5 +93,6 @@ class Geofence:
             return True
         if any(_inside_polygon(east_m, north_m, p) for p in self.inclusion_polygons):
             return True
-        return any(math.hypot(east_m - ce, north_m - cn) <= r
-                   for (ce, cn), r in self.inclusion_circles)
+        return any(
+            math.hypot(east_m - ce, north_m - cn) <= r for (ce, cn), r in self.inclusion_circles
+        )

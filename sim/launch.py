@@ -11,16 +11,22 @@ from collections.abc import Callable
 from sim.config import FaultConfig, SimConfig, WindConfig
 from sim.server import Simulator
 
-__all__ = ["config_from_options", "parse_home", "parse_kill", "parse_signing_key",
-           "run_until_interrupted"]
+__all__ = [
+    "config_from_options",
+    "parse_home",
+    "parse_kill",
+    "parse_signing_key",
+    "run_until_interrupted",
+]
 
 
 def parse_home(text: str) -> tuple[float, float, float]:
     """'LAT,LON[,ALT]' -> (lat_deg, lon_deg, alt_amsl_m); ValueError names what is wrong."""
     parts = [p.strip() for p in text.split(",")]
     if len(parts) not in (2, 3):
-        raise ValueError(f"--home: {text!r} is not LAT,LON or LAT,LON,ALT "
-                         "(e.g. 47.3977,8.5456,488)")
+        raise ValueError(
+            f"--home: {text!r} is not LAT,LON or LAT,LON,ALT (e.g. 47.3977,8.5456,488)"
+        )
     try:
         values = [float(p) for p in parts]
     except ValueError:
@@ -43,8 +49,9 @@ def parse_kill(texts: list[str], vehicles: int) -> dict[int, float]:
         except ValueError:
             raise ValueError(f"--kill: {text!r} is not SYSID@SECONDS (e.g. 2@30)") from None
         if not sep or not 0 <= index < vehicles or not (math.isfinite(t_s) and t_s >= 0):
-            raise ValueError(f"--kill: {text!r} needs a system id in 1..{vehicles} and a time "
-                             ">= 0 s (e.g. 2@30)")
+            raise ValueError(
+                f"--kill: {text!r} needs a system id in 1..{vehicles} and a time >= 0 s (e.g. 2@30)"
+            )
         out[index] = t_s
     return out
 
@@ -60,12 +67,21 @@ def parse_signing_key(text: str) -> bytes:
     return key
 
 
-def config_from_options(vehicles: int = 1, home: str | None = None, spacing_m: float = 5.0,
-                        speedup: float = 1.0, wind_speed_m_s: float = 0.0,
-                        wind_from_deg: float = 270.0, turbulence: float = 0.0, seed: int = 0,
-                        signing_key: str | None = None, bind: str = "127.0.0.1",
-                        link_loss_s: float | None = None,
-                        packet_loss: float = 0.0, kill: list[str] | None = None) -> SimConfig:
+def config_from_options(
+    vehicles: int = 1,
+    home: str | None = None,
+    spacing_m: float = 5.0,
+    speedup: float = 1.0,
+    wind_speed_m_s: float = 0.0,
+    wind_from_deg: float = 270.0,
+    turbulence: float = 0.0,
+    seed: int = 0,
+    signing_key: str | None = None,
+    bind: str = "127.0.0.1",
+    link_loss_s: float | None = None,
+    packet_loss: float = 0.0,
+    kill: list[str] | None = None,
+) -> SimConfig:
     """A validated `SimConfig` from command-line values; ValueError with a one-line reason."""
     kwargs = {}
     if home is not None:
@@ -78,15 +94,25 @@ def config_from_options(vehicles: int = 1, home: str | None = None, spacing_m: f
     if link_loss_s is not None and not (math.isfinite(link_loss_s) and link_loss_s > 0):
         raise ValueError(f"--link-loss-s: {link_loss_s} must be a positive number of seconds")
     return SimConfig(
-        vehicles=vehicles, spacing_m=spacing_m, speedup=speedup, seed=seed, bind_host=bind,
+        vehicles=vehicles,
+        spacing_m=spacing_m,
+        speedup=speedup,
+        seed=seed,
+        bind_host=bind,
         wind=WindConfig(speed_m_s=wind_speed_m_s, from_deg=wind_from_deg, turbulence=turbulence),
-        faults=FaultConfig(link_loss_timeout_s=link_loss_s, packet_loss=packet_loss,
-                           kill_at_s=parse_kill(kill or [], vehicles)),
-        signing_key=parse_signing_key(signing_key) if signing_key else None, **kwargs)
+        faults=FaultConfig(
+            link_loss_timeout_s=link_loss_s,
+            packet_loss=packet_loss,
+            kill_at_s=parse_kill(kill or [], vehicles),
+        ),
+        signing_key=parse_signing_key(signing_key) if signing_key else None,
+        **kwargs,
+    )
 
 
-def run_until_interrupted(config: SimConfig, echo: Callable[[str], None] = print,
-                          duration_s: float | None = None) -> None:
+def run_until_interrupted(
+    config: SimConfig, echo: Callable[[str], None] = print, duration_s: float | None = None
+) -> None:
     """Start the vehicles, print one line each, run until Ctrl-C (or `duration_s` wall s).
 
     OSError (a port already in use) propagates before anything runs. SIGTERM stops it

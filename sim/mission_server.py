@@ -101,9 +101,21 @@ def _item_from_msg(msg: mavlink.MAVLink_message, mission_type: int) -> MissionIt
             x = y = 2**31 - 1  # out of range: refused by _validate
         else:
             x, y = round(x * 1e7), round(y * 1e7)  # the legacy float item carries degrees
-    return MissionItem(msg.seq, msg.frame, msg.command, msg.current, msg.autocontinue,
-                       msg.param1, msg.param2, msg.param3, msg.param4, int(x), int(y),
-                       msg.z, mission_type)
+    return MissionItem(
+        msg.seq,
+        msg.frame,
+        msg.command,
+        msg.current,
+        msg.autocontinue,
+        msg.param1,
+        msg.param2,
+        msg.param3,
+        msg.param4,
+        int(x),
+        int(y),
+        msg.z,
+        mission_type,
+    )
 
 
 def _validate(item: MissionItem) -> int:
@@ -127,16 +139,35 @@ def _validate(item: MissionItem) -> int:
 def _plan_id(items: list[MissionItem]) -> int:
     crc = 0
     for it in items:
-        crc = zlib.crc32(repr((it.frame, it.command, it.autocontinue, it.param1, it.param2,
-                               it.param3, it.param4, it.x, it.y, it.z)).encode(), crc)
+        crc = zlib.crc32(
+            repr(
+                (
+                    it.frame,
+                    it.command,
+                    it.autocontinue,
+                    it.param1,
+                    it.param2,
+                    it.param3,
+                    it.param4,
+                    it.x,
+                    it.y,
+                    it.z,
+                )
+            ).encode(),
+            crc,
+        )
     return crc or 1
 
 
 class MissionServer:
     """Stores the three plans and runs the transfer state machine."""
 
-    def __init__(self, encoder: mavlink.MAVLink, emit: Callable[[mavlink.MAVLink_message], None],
-                 on_plan_replaced: Callable[[int], None]) -> None:
+    def __init__(
+        self,
+        encoder: mavlink.MAVLink,
+        emit: Callable[[mavlink.MAVLink_message], None],
+        on_plan_replaced: Callable[[int], None],
+    ) -> None:
         self.plans = {t: Plan() for t in _TYPES}
         self._mav = encoder
         self._emit = emit
@@ -184,12 +215,16 @@ class MissionServer:
         self._emit(self._mav.mission_ack_encode(partner[0], partner[1], result, mission_type))
 
     def _request(self, t: _Transfer, now_s: float) -> None:
-        self._emit(self._mav.mission_request_int_encode(t.partner[0], t.partner[1], t.next_seq,
-                                                         t.mission_type))
+        self._emit(
+            self._mav.mission_request_int_encode(
+                t.partner[0], t.partner[1], t.next_seq, t.mission_type
+            )
+        )
         t.last_request_s = now_s
 
-    def _on_count(self, partner: tuple[int, int], count: int, mission_type: int,
-                  now_s: float) -> None:
+    def _on_count(
+        self, partner: tuple[int, int], count: int, mission_type: int, now_s: float
+    ) -> None:
         if mission_type not in _TYPES:
             self._ack(partner, mavlink.MAV_MISSION_UNSUPPORTED, mission_type)
             return
@@ -197,8 +232,13 @@ class MissionServer:
         if t is not None and t.partner != partner:
             self._ack(partner, mavlink.MAV_MISSION_DENIED, mission_type)  # busy with another
             return
-        if t is not None and t.upload and t.mission_type == mission_type and t.count == count \
-                and t.next_seq == 0:
+        if (
+            t is not None
+            and t.upload
+            and t.mission_type == mission_type
+            and t.count == count
+            and t.next_seq == 0
+        ):
             self._request(t, now_s)  # our first request was lost: send it again
             t.last_heard_s = now_s
             return
@@ -216,8 +256,13 @@ class MissionServer:
         self._last_upload = None
         self._request(self._transfer, now_s)
 
-    def _on_item(self, partner: tuple[int, int], msg: mavlink.MAVLink_message,
-                 mission_type: int, now_s: float) -> None:
+    def _on_item(
+        self,
+        partner: tuple[int, int],
+        msg: mavlink.MAVLink_message,
+        mission_type: int,
+        now_s: float,
+    ) -> None:
         t = self._transfer
         if t is None or not t.upload or t.partner != partner or t.mission_type != mission_type:
             last = self._last_upload
@@ -248,8 +293,7 @@ class MissionServer:
         self._replace(mission_type, t.items)
         self._ack(partner, mavlink.MAV_MISSION_ACCEPTED, mission_type)
 
-    def _on_request_list(self, partner: tuple[int, int], mission_type: int,
-                         now_s: float) -> None:
+    def _on_request_list(self, partner: tuple[int, int], mission_type: int, now_s: float) -> None:
         if mission_type not in _TYPES:
             self._ack(partner, mavlink.MAV_MISSION_UNSUPPORTED, mission_type)
             return
@@ -259,11 +303,13 @@ class MissionServer:
             return
         count = len(self.plans[mission_type].items)
         self._emit(self._mav.mission_count_encode(partner[0], partner[1], count, mission_type))
-        self._transfer = (_Transfer(False, mission_type, partner, count, last_heard_s=now_s)
-                          if count else None)
+        self._transfer = (
+            _Transfer(False, mission_type, partner, count, last_heard_s=now_s) if count else None
+        )
 
-    def _on_request(self, partner: tuple[int, int], seq: int, mission_type: int,
-                    now_s: float) -> None:
+    def _on_request(
+        self, partner: tuple[int, int], seq: int, mission_type: int, now_s: float
+    ) -> None:
         t = self._transfer
         if t is None or t.upload or t.partner != partner or t.mission_type != mission_type:
             return  # no download in progress: PX4 ignores these too
@@ -274,9 +320,25 @@ class MissionServer:
             self._ack(partner, mavlink.MAV_MISSION_INVALID_SEQUENCE, mission_type)
             return
         it = items[seq]
-        self._emit(self._mav.mission_item_int_encode(
-            partner[0], partner[1], it.seq, it.frame, it.command, it.current, it.autocontinue,
-            it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z, mission_type))
+        self._emit(
+            self._mav.mission_item_int_encode(
+                partner[0],
+                partner[1],
+                it.seq,
+                it.frame,
+                it.command,
+                it.current,
+                it.autocontinue,
+                it.param1,
+                it.param2,
+                it.param3,
+                it.param4,
+                it.x,
+                it.y,
+                it.z,
+                mission_type,
+            )
+        )
 
     def _on_clear(self, partner: tuple[int, int], mission_type: int) -> None:
         if mission_type not in (*_TYPES, ALL):

@@ -76,8 +76,9 @@ class Hold(FlightMode):
         v.reposition_target = None
         if target is not None and not v.body.on_ground:
             e, n, alt = target
-            v.setpoint = Setpoint(e, n, alt, v.cruise_m_s, leg_start=(v.body.east_m,
-                                                                    v.body.north_m))
+            v.setpoint = Setpoint(
+                e, n, alt, v.cruise_m_s, leg_start=(v.body.east_m, v.body.north_m)
+            )
         else:
             v.setpoint = _hold_here(v)
 
@@ -131,8 +132,9 @@ class _Return:
         b = v.body
         if self.phase == ReturnPhase.CLIMB and b.alt_m >= self.alt_m - v.params["NAV_MC_ALT_RAD"]:
             self.phase = ReturnPhase.RETURN
-            v.setpoint = Setpoint(0.0, 0.0, self.alt_m, v.cruise_m_s,
-                                  leg_start=(b.east_m, b.north_m))
+            v.setpoint = Setpoint(
+                0.0, 0.0, self.alt_m, v.cruise_m_s, leg_start=(b.east_m, b.north_m)
+            )
         elif self.phase == ReturnPhase.RETURN and math.hypot(b.east_m, b.north_m) <= 0.5:
             self.phase = ReturnPhase.DESCEND
             v.setpoint = Setpoint(0.0, 0.0, 0.0, 0.0, land=True)
@@ -186,8 +188,10 @@ class MissionRun(FlightMode):
         if item.command == CMD_RTL:
             self._return = _Return(v)
             return
-        if item.command in (CMD_WAYPOINT, CMD_LOITER_TIME, CMD_LOITER_UNLIM, CMD_LAND) \
-                and b.on_ground:
+        if (
+            item.command in (CMD_WAYPOINT, CMD_LOITER_TIME, CMD_LOITER_UNLIM, CMD_LAND)
+            and b.on_ground
+        ):
             # PX4 inserts a takeoff when a mission starts on the ground
             self._lifting = True
             alt = max(item.alt_rel_m(v.home_alt_amsl_m), v.params["MIS_TAKEOFF_ALT"])
@@ -199,8 +203,7 @@ class MissionRun(FlightMode):
         b = v.body
         if item.command == CMD_TAKEOFF:
             return Setpoint(b.east_m, b.north_m, item.alt_rel_m(v.home_alt_amsl_m), 0.0)
-        e, n = (v.local_of(item.lat_deg, item.lon_deg) if item.x or item.y
-                else (b.east_m, b.north_m))
+        e, n = v.local_of(item.lat_deg, item.lon_deg) if item.x or item.y else (b.east_m, b.north_m)
         alt = item.alt_rel_m(v.home_alt_amsl_m) if item.command != CMD_LAND else b.alt_m
         return Setpoint(e, n, alt, v.cruise_m_s, leg_start=(b.east_m, b.north_m))
 
@@ -241,8 +244,9 @@ class MissionRun(FlightMode):
             return
         if cmd in (CMD_WAYPOINT, CMD_LOITER_TIME, CMD_LOITER_UNLIM):
             if self._hold_until_s is None:
-                radius = item.param2 if cmd == CMD_WAYPOINT and item.param2 > 0 \
-                    else p["NAV_ACC_RAD"]
+                radius = (
+                    item.param2 if cmd == CMD_WAYPOINT and item.param2 > 0 else p["NAV_ACC_RAD"]
+                )
                 near = math.hypot(sp.east_m - b.east_m, sp.north_m - b.north_m) <= radius
                 if near and abs(sp.alt_m - b.alt_m) <= p["NAV_MC_ALT_RAD"]:
                     if cmd == CMD_LOITER_UNLIM:

@@ -93,9 +93,14 @@ class ParamTable:
         return True
 
 
-_INT_TYPES = {mavlink.MAV_PARAM_TYPE_INT8, mavlink.MAV_PARAM_TYPE_INT16, _INT,
-              mavlink.MAV_PARAM_TYPE_UINT8, mavlink.MAV_PARAM_TYPE_UINT16,
-              mavlink.MAV_PARAM_TYPE_UINT32}
+_INT_TYPES = {
+    mavlink.MAV_PARAM_TYPE_INT8,
+    mavlink.MAV_PARAM_TYPE_INT16,
+    _INT,
+    mavlink.MAV_PARAM_TYPE_UINT8,
+    mavlink.MAV_PARAM_TYPE_UINT16,
+    mavlink.MAV_PARAM_TYPE_UINT32,
+}
 
 
 def to_wire(value: float, kind: int) -> float:

@@ -110,8 +110,14 @@ def _aim_point(body: Body, sp: Setpoint, lookahead_m: float) -> tuple[float, flo
     return se + ue * ahead_m, sn + un * ahead_m
 
 
-def step_body(body: Body, sp: Setpoint | None, limits: Limits, wind_east_m_s: float,
-              wind_north_m_s: float, dt_s: float) -> None:
+def step_body(
+    body: Body,
+    sp: Setpoint | None,
+    limits: Limits,
+    wind_east_m_s: float,
+    wind_north_m_s: float,
+    dt_s: float,
+) -> None:
     """Advance `body` by `dt_s` seconds towards `sp` in the given wind (m/s); in place.
 
     `sp` None means motors off: the vehicle sits (or falls, if in the air) where it is.
@@ -136,15 +142,18 @@ def step_body(body: Body, sp: Setpoint | None, limits: Limits, wind_east_m_s: fl
     aim_m = math.hypot(de, dn)
     to_end_m = math.hypot(sp.east_m - b.east_m, sp.north_m - b.north_m)
     wind_m_s = math.hypot(we, wn)
-    budget_m_s = min(max(sp.speed_m_s * limits.air_reserve, wind_m_s + _HEADWAY_MARGIN_M_S),
-                     limits.max_air_m_s)
+    budget_m_s = min(
+        max(sp.speed_m_s * limits.air_reserve, wind_m_s + _HEADWAY_MARGIN_M_S), limits.max_air_m_s
+    )
     climbing_off_ground = b.on_ground or (sp.land is False and b.alt_m < 0.5 and sp.alt_m > 0.5)
     if aim_m > 1e-3 and not climbing_off_ground:
         ue, un = de / aim_m, dn / aim_m
         # stop at the end point: v^2 = 2 a d, with some margin on the acceleration
-        wanted_m_s = min(sp.speed_m_s if sp.speed_m_s > 0 else 2.0,
-                         math.sqrt(2.0 * 0.6 * limits.acc_hor_m_s2 * to_end_m),
-                         to_end_m / max(dt_s, 1e-3))
+        wanted_m_s = min(
+            sp.speed_m_s if sp.speed_m_s > 0 else 2.0,
+            math.sqrt(2.0 * 0.6 * limits.acc_hor_m_s2 * to_end_m),
+            to_end_m / max(dt_s, 1e-3),
+        )
         along_wind = we * ue + wn * un
         disc = budget_m_s * budget_m_s - wind_m_s * wind_m_s + along_wind * along_wind
         reachable_m_s = along_wind + math.sqrt(disc) if disc > 0 else 0.0
@@ -172,8 +181,9 @@ def step_body(body: Body, sp: Setpoint | None, limits: Limits, wind_east_m_s: fl
     if sp.land:
         climb_cmd = -(limits.land_m_s if b.alt_m < 5.0 else limits.descend_m_s)
     else:
-        climb_cmd = min(max((sp.alt_m - b.alt_m) * _ALT_GAIN_PER_S, -limits.descend_m_s),
-                        limits.climb_m_s)
+        climb_cmd = min(
+            max((sp.alt_m - b.alt_m) * _ALT_GAIN_PER_S, -limits.descend_m_s), limits.climb_m_s
+        )
     dz = climb_cmd - b.climb_m_s
     max_dz = _Z_ACC_M_S2 * dt_s
     b.climb_m_s += min(max(dz, -max_dz), max_dz)

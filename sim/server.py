@@ -107,13 +107,17 @@ class Simulator:
             for i, v in enumerate(self.vehicles):
                 links = []
                 port = plan.offboard_bind_base + i if plan.offboard_bind_base else 0
-                remote = ((cfg.remote_host, plan.offboard_remote_base + i)
-                          if plan.offboard_remote_base else None)
+                remote = (
+                    (cfg.remote_host, plan.offboard_remote_base + i)
+                    if plan.offboard_remote_base
+                    else None
+                )
                 links.append(_Link(cfg.bind_host, port, remote))
                 if plan.gcs_bind_base is not None:
                     gport = plan.gcs_bind_base + i if plan.gcs_bind_base else 0
-                    gremote = (cfg.remote_host, plan.gcs_remote_port) if plan.gcs_remote_port \
-                        else None
+                    gremote = (
+                        (cfg.remote_host, plan.gcs_remote_port) if plan.gcs_remote_port else None
+                    )
                     links.append(_Link(cfg.bind_host, gport, gremote))
                 for link in links:
                     self._selector.register(link.sock, selectors.EVENT_READ, (v, link))
@@ -156,8 +160,11 @@ class Simulator:
         out = []
         for v, links in zip(self.vehicles, self._links, strict=True):
             remotes = tuple(link.peers[0] for link in links if link.peers)
-            out.append(Endpoint(v.system_id, tuple(link.port for link in links), remotes,
-                                self.config.bind_host))
+            out.append(
+                Endpoint(
+                    v.system_id, tuple(link.port for link in links), remotes, self.config.bind_host
+                )
+            )
         return out
 
     @property

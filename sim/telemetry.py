@@ -20,15 +20,23 @@ __all__ = ["BUILDERS", "CAPABILITIES", "StreamScheduler", "default_intervals_s"]
 
 M = mavlink
 CAPABILITIES = (
-    M.MAV_PROTOCOL_CAPABILITY_MISSION_INT | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-    | M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-    | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+    M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+    | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
     | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
 )
 FLIGHT_SW_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | 255  # 1.15.0 release (QGC decoding)
-SENSORS = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-           | M.MAV_SYS_STATUS_SENSOR_3D_MAG | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-           | M.MAV_SYS_STATUS_SENSOR_GPS | M.MAV_SYS_STATUS_SENSOR_BATTERY)
+SENSORS = (
+    M.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+    | M.MAV_SYS_STATUS_SENSOR_3D_MAG
+    | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+    | M.MAV_SYS_STATUS_SENSOR_GPS
+    | M.MAV_SYS_STATUS_SENSOR_BATTERY
+)
 PREARM_OK = M.MAV_SYS_STATUS_PREARM_CHECK
 _UINT16_MAX = 65535
 _INT16_MAX = 32767
@@ -58,8 +66,13 @@ def _boot_ms(v: Vehicle) -> int:
 def heartbeat(v: Vehicle) -> mavlink.MAVLink_message:
     """HEARTBEAT: PX4 quadrotor, armed flag and PX4 custom mode."""
     return v.encoder.heartbeat_encode(
-        M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, v.base_mode, v.custom_mode,
-        M.MAV_STATE_ACTIVE if v.armed else M.MAV_STATE_STANDBY, 3)
+        M.MAV_TYPE_QUADROTOR,
+        M.MAV_AUTOPILOT_PX4,
+        v.base_mode,
+        v.custom_mode,
+        M.MAV_STATE_ACTIVE if v.armed else M.MAV_STATE_STANDBY,
+        3,
+    )
 
 
 def sys_status(v: Vehicle) -> mavlink.MAVLink_message:
@@ -68,9 +81,20 @@ def sys_status(v: Vehicle) -> mavlink.MAVLink_message:
     c = v.codec.counters
     drop_rate = int(1e4 * c.bad_data / c.datagrams) if c.datagrams else 0
     return v.encoder.sys_status_encode(
-        SENSORS | PREARM_OK, SENSORS | PREARM_OK, health, 200, int(v.battery.voltage_v * 1000),
-        int(v.battery.current_a * 100), round(v.battery.frac * 100), min(drop_rate, 10000),
-        min(c.bad_data, _UINT16_MAX), 0, 0, 0, 0)
+        SENSORS | PREARM_OK,
+        SENSORS | PREARM_OK,
+        health,
+        200,
+        int(v.battery.voltage_v * 1000),
+        int(v.battery.current_a * 100),
+        round(v.battery.frac * 100),
+        min(drop_rate, 10000),
+        min(c.bad_data, _UINT16_MAX),
+        0,
+        0,
+        0,
+        0,
+    )
 
 
 def global_position_int(v: Vehicle) -> mavlink.MAVLink_message:
@@ -79,25 +103,38 @@ def global_position_int(v: Vehicle) -> mavlink.MAVLink_message:
     lat, lon = v.lat_lon_deg()
     hdg = int(math.degrees(b.yaw_rad) * 100) % 36000
     return v.encoder.global_position_int_encode(
-        _boot_ms(v), round(lat * 1e7), round(lon * 1e7),
-        int((v.home_alt_amsl_m + b.alt_m) * 1000), int(b.alt_m * 1000),
-        int(b.ground_north_m_s * 100), int(b.ground_east_m_s * 100), int(-b.climb_m_s * 100), hdg)
+        _boot_ms(v),
+        round(lat * 1e7),
+        round(lon * 1e7),
+        int((v.home_alt_amsl_m + b.alt_m) * 1000),
+        int(b.alt_m * 1000),
+        int(b.ground_north_m_s * 100),
+        int(b.ground_east_m_s * 100),
+        int(-b.climb_m_s * 100),
+        hdg,
+    )
 
 
 def attitude(v: Vehicle) -> mavlink.MAVLink_message:
     """ATTITUDE: radians, rad/s."""
     b = v.body
-    return v.encoder.attitude_encode(_boot_ms(v), b.roll_rad, b.pitch_rad, b.yaw_rad, 0.0, 0.0,
-                                     b.yaw_rate_rad_s)
+    return v.encoder.attitude_encode(
+        _boot_ms(v), b.roll_rad, b.pitch_rad, b.yaw_rad, 0.0, 0.0, b.yaw_rate_rad_s
+    )
 
 
 def vfr_hud(v: Vehicle) -> mavlink.MAVLink_message:
     """VFR_HUD: speeds m/s, heading deg, throttle %, AMSL altitude m, climb m/s."""
     b = v.body
     throttle = 0 if not v.armed else (15 if b.on_ground else 50)
-    return v.encoder.vfr_hud_encode(b.airspeed_m_s, b.groundspeed_m_s,
-                                    int(math.degrees(b.yaw_rad)) % 360, throttle,
-                                    v.home_alt_amsl_m + b.alt_m, b.climb_m_s)
+    return v.encoder.vfr_hud_encode(
+        b.airspeed_m_s,
+        b.groundspeed_m_s,
+        int(math.degrees(b.yaw_rad)) % 360,
+        throttle,
+        v.home_alt_amsl_m + b.alt_m,
+        b.climb_m_s,
+    )
 
 
 def gps_raw_int(v: Vehicle) -> mavlink.MAVLink_message:
@@ -106,8 +143,17 @@ def gps_raw_int(v: Vehicle) -> mavlink.MAVLink_message:
     lat, lon = v.lat_lon_deg()
     cog = int(math.degrees(math.atan2(b.ground_east_m_s, b.ground_north_m_s)) * 100) % 36000
     return v.encoder.gps_raw_int_encode(
-        int(v.sim_time_s * 1e6), M.GPS_FIX_TYPE_3D_FIX, round(lat * 1e7), round(lon * 1e7),
-        int((v.home_alt_amsl_m + b.alt_m) * 1000), 80, 120, int(b.groundspeed_m_s * 100), cog, 14)
+        int(v.sim_time_s * 1e6),
+        M.GPS_FIX_TYPE_3D_FIX,
+        round(lat * 1e7),
+        round(lon * 1e7),
+        int((v.home_alt_amsl_m + b.alt_m) * 1000),
+        80,
+        120,
+        int(b.groundspeed_m_s * 100),
+        cog,
+        14,
+    )
 
 
 def extended_sys_state(v: Vehicle) -> mavlink.MAVLink_message:
@@ -120,30 +166,58 @@ def battery_status(v: Vehicle) -> mavlink.MAVLink_message:
     cell_mv = int(v.battery.voltage_v * 1000 / 4)
     voltages = [cell_mv] * 4 + [_UINT16_MAX] * 6
     return v.encoder.battery_status_encode(
-        0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO, _INT16_MAX, voltages,
-        int(v.battery.current_a * 100), int(v.battery.used_mah), -1,
-        round(v.battery.frac * 100))
+        0,
+        M.MAV_BATTERY_FUNCTION_ALL,
+        M.MAV_BATTERY_TYPE_LIPO,
+        _INT16_MAX,
+        voltages,
+        int(v.battery.current_a * 100),
+        int(v.battery.used_mah),
+        -1,
+        round(v.battery.frac * 100),
+    )
 
 
 def home_position(v: Vehicle) -> mavlink.MAVLink_message:
     """HOME_POSITION: the launch point."""
     return v.encoder.home_position_encode(
-        round(v.home_lat_deg * 1e7), round(v.home_lon_deg * 1e7), int(v.home_alt_amsl_m * 1000),
-        0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, int(v.sim_time_s * 1e6))
+        round(v.home_lat_deg * 1e7),
+        round(v.home_lon_deg * 1e7),
+        int(v.home_alt_amsl_m * 1000),
+        0.0,
+        0.0,
+        0.0,
+        [1.0, 0.0, 0.0, 0.0],
+        0.0,
+        0.0,
+        0.0,
+        int(v.sim_time_s * 1e6),
+    )
 
 
 def mission_current(v: Vehicle) -> mavlink.MAVLink_message:
     """MISSION_CURRENT: current item, total, mission state and mode."""
     total = len(v.mission_items) if v.mission_items else _UINT16_MAX
-    return v.encoder.mission_current_encode(v.mission_seq, total, v.mission_state,
-                                            v.mission_mode_flag)
+    return v.encoder.mission_current_encode(
+        v.mission_seq, total, v.mission_state, v.mission_mode_flag
+    )
 
 
 def autopilot_version(v: Vehicle) -> mavlink.MAVLink_message:
     """AUTOPILOT_VERSION: the capability bits MAVSDK and QGC check."""
     return v.encoder.autopilot_version_encode(
-        CAPABILITIES, FLIGHT_SW_VERSION, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0,
-        0x5349_4D00 + v.system_id)
+        CAPABILITIES,
+        FLIGHT_SW_VERSION,
+        0,
+        0,
+        0,
+        [0] * 8,
+        [0] * 8,
+        [0] * 8,
+        0,
+        0,
+        0x5349_4D00 + v.system_id,
+    )
 
 
 BUILDERS: dict[int, Callable[[Vehicle], mavlink.MAVLink_message]] = {

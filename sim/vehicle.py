@@ -32,9 +32,18 @@ __all__ = ["Vehicle"]
 M = mavlink
 _OUR_COMPONENTS = (0, M.MAV_COMP_ID_AUTOPILOT1)
 _MISSION_COMPONENTS = (0, M.MAV_COMP_ID_AUTOPILOT1, M.MAV_COMP_ID_MISSIONPLANNER)
-_MISSION_MESSAGES = frozenset({
-    "MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
-    "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK", "MISSION_CLEAR_ALL"})
+_MISSION_MESSAGES = frozenset(
+    {
+        "MISSION_COUNT",
+        "MISSION_ITEM_INT",
+        "MISSION_ITEM",
+        "MISSION_REQUEST_LIST",
+        "MISSION_REQUEST_INT",
+        "MISSION_REQUEST",
+        "MISSION_ACK",
+        "MISSION_CLEAR_ALL",
+    }
+)
 _POSITION_IGNORED = 0b111  # SET_POSITION_TARGET type_mask bits: ignore lat, lon, alt
 _YAW_IGNORED = 1 << 10
 _RELATIVE_FRAMES = {3, 6, 10, 11}
@@ -122,8 +131,12 @@ class Vehicle:
     @property
     def base_mode(self) -> int:
         """HEARTBEAT.base_mode: custom mode, auto/guided/stabilized, armed flag."""
-        flags = (M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | M.MAV_MODE_FLAG_AUTO_ENABLED
-                 | M.MAV_MODE_FLAG_GUIDED_ENABLED | M.MAV_MODE_FLAG_STABILIZE_ENABLED)
+        flags = (
+            M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+            | M.MAV_MODE_FLAG_AUTO_ENABLED
+            | M.MAV_MODE_FLAG_GUIDED_ENABLED
+            | M.MAV_MODE_FLAG_STABILIZE_ENABLED
+        )
         return flags | (M.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
 
     @property
@@ -203,8 +216,9 @@ class Vehicle:
             self.statustext(M.MAV_SEVERITY_CRITICAL, "Mission rejected: no mission")
             return False
         if mode == Mode.OFFBOARD and (
-                self.offboard_target is None
-                or self.link_time_s - self.offboard_target_link_s > self.params["COM_OF_LOSS_T"]):
+            self.offboard_target is None
+            or self.link_time_s - self.offboard_target_link_s > self.params["COM_OF_LOSS_T"]
+        ):
             self.statustext(M.MAV_SEVERITY_CRITICAL, "Offboard rejected: no setpoints")
             return False
         if mode == self.mode and not force_reactivate:
@@ -334,8 +348,11 @@ class Vehicle:
                     self._send_param(self.params.name_at(i))
         elif kind == "PARAM_REQUEST_READ":
             if self._for_us(msg, _OUR_COMPONENTS):
-                name = self.params.name_at(msg.param_index) if msg.param_index >= 0 \
+                name = (
+                    self.params.name_at(msg.param_index)
+                    if msg.param_index >= 0
                     else _param_name(msg.param_id)
+                )
                 if name is not None and self.params.index_of(name) >= 0:
                     self._send_param(name)
         elif kind == "PARAM_SET" and self._for_us(msg, _OUR_COMPONENTS):
@@ -346,19 +363,24 @@ class Vehicle:
     def _send_param(self, name: str | None) -> None:
         if name is None:
             return
-        self.send(self.encoder.param_value_encode(
-            name.encode(), to_wire(self.params[name], self.params.kind(name)),
-            self.params.kind(name), len(self.params),
-            self.params.index_of(name)))
+        self.send(
+            self.encoder.param_value_encode(
+                name.encode(),
+                to_wire(self.params[name], self.params.kind(name)),
+                self.params.kind(name),
+                len(self.params),
+                self.params.index_of(name),
+            )
+        )
 
     def _offboard_setpoint(self, msg: mavlink.MAVLink_message) -> None:
         if msg.type_mask & _POSITION_IGNORED:
             return  # velocity/acceleration-only setpoints are not simulated
         e, n = self.local_of(msg.lat_int * 1e-7, msg.lon_int * 1e-7)
-        alt = msg.alt if msg.coordinate_frame in _RELATIVE_FRAMES \
-            else msg.alt - self.home_alt_amsl_m
-        yaw = None if msg.type_mask & _YAW_IGNORED or not math.isfinite(msg.yaw) \
-            else float(msg.yaw)
+        alt = (
+            msg.alt if msg.coordinate_frame in _RELATIVE_FRAMES else msg.alt - self.home_alt_amsl_m
+        )
+        yaw = None if msg.type_mask & _YAW_IGNORED or not math.isfinite(msg.yaw) else float(msg.yaw)
         if not all(math.isfinite(x) for x in (e, n, alt)):
             return
         self.offboard_target = (e, n, alt, yaw)
@@ -391,10 +413,16 @@ class Vehicle:
         self._mode_impl.on_active(self, dt_s)
         self._update_limits()
         wind_e, wind_n = self.wind.step(dt_s, airborne=not self.body.on_ground)
-        step_body(self.body, self.setpoint if self.armed else None, self.limits, wind_e, wind_n,
-                  dt_s)
-        self.battery.drain(dt_s, self.armed, self.body.on_ground, self.body.airspeed_m_s,
-                           self.params["SIM_BAT_FLT_S"])
+        step_body(
+            self.body, self.setpoint if self.armed else None, self.limits, wind_e, wind_n, dt_s
+        )
+        self.battery.drain(
+            dt_s,
+            self.armed,
+            self.body.on_ground,
+            self.body.airspeed_m_s,
+            self.params["SIM_BAT_FLT_S"],
+        )
 
     def kill(self) -> None:
         """Agent loss: the vehicle stops flying, heartbeating and answering."""

@@ -29,8 +29,7 @@ class Wind:
     """The air velocity one vehicle meets, advanced with `step`."""
 
     def __init__(self, config: WindConfig, rng: np.random.Generator) -> None:
-        self.mean_east_m_s, self.mean_north_m_s = wind_vector_m_s(config.speed_m_s,
-                                                                  config.from_deg)
+        self.mean_east_m_s, self.mean_north_m_s = wind_vector_m_s(config.speed_m_s, config.from_deg)
         self._sigma_m_s = config.turbulence * config.speed_m_s
         self._tau_s = config.gust_time_constant_s
         self._rng = rng
@@ -56,5 +55,4 @@ class Wind:
             self.gust_north_m_s += -self.gust_north_m_s * decay + kick * self._normal()
         if not airborne:
             return 0.0, 0.0
-        return (self.mean_east_m_s + self.gust_east_m_s,
-                self.mean_north_m_s + self.gust_north_m_s)
+        return (self.mean_east_m_s + self.gust_east_m_s, self.mean_north_m_s + self.gust_north_m_s)

@@ -34,8 +34,9 @@ def ground(sim: Simulator) -> Iterator[Ground]:
     g.close()
 
 
-def square_items(lat: float, lon: float, side_m: float = 100.0, alt_m: float = 20.0,
-                 rtl: bool = True) -> list[tuple]:
+def square_items(
+    lat: float, lon: float, side_m: float = 100.0, alt_m: float = 20.0, rtl: bool = True
+) -> list[tuple]:
     """Takeoff, a square north-east of (lat, lon), back to the start, then RTL."""
     dlat = side_m / 111_320.0
     dlon = dlat / math.cos(math.radians(lat))

@@ -20,9 +20,15 @@ M = mavlink
 class Ground:
     """A GCS (sysid 245, compid 190 like MAVSDK) talking to one vehicle of `sim`."""
 
-    def __init__(self, sim: Simulator, index: int = 0, system_id: int = 245,
-                 component_id: int = 190, signing_key: bytes | None = None,
-                 link_id: int = 1) -> None:
+    def __init__(
+        self,
+        sim: Simulator,
+        index: int = 0,
+        system_id: int = 245,
+        component_id: int = 190,
+        signing_key: bytes | None = None,
+        link_id: int = 1,
+    ) -> None:
         self.sim = sim
         self.vehicle = sim.vehicles[index]
         self.target = self.vehicle.system_id
@@ -80,8 +86,14 @@ class Ground:
                 return m
         return None
 
-    def wait(self, kind: str, cond: Callable[[mavlink.MAVLink_message], bool] | None = None,
-             timeout_s: float = 5.0, step_s: float = 0.05, heartbeat: bool = True):
+    def wait(
+        self,
+        kind: str,
+        cond: Callable[[mavlink.MAVLink_message], bool] | None = None,
+        timeout_s: float = 5.0,
+        step_s: float = 0.05,
+        heartbeat: bool = True,
+    ):
         """Advance the simulator until a matching message arrives; None after `timeout_s`."""
         t = 0.0
         next_hb = 0.0
@@ -103,8 +115,13 @@ class Ground:
         self.wait("__never__", timeout_s=seconds, heartbeat=heartbeat)
         self.inbox.clear()
 
-    def run_until(self, pred: Callable[[], bool], timeout_s: float, heartbeat: bool = True,
-                  step_s: float = 0.5) -> bool:
+    def run_until(
+        self,
+        pred: Callable[[], bool],
+        timeout_s: float,
+        heartbeat: bool = True,
+        step_s: float = 0.5,
+    ) -> bool:
         t = 0.0
         while t <= timeout_s:
             if pred():
@@ -141,8 +158,22 @@ class Ground:
     def item(self, seq: int, fields: tuple, mission_type: int = 0):
         frame, command, p1, p2, p3, p4, lat, lon, z = fields
         return self.mav.mission_item_int_encode(
-            self.target, 1, seq, frame, command, int(seq == 0), 1, p1, p2, p3, p4,
-            round(lat * 1e7), round(lon * 1e7), z, mission_type)
+            self.target,
+            1,
+            seq,
+            frame,
+            command,
+            int(seq == 0),
+            1,
+            p1,
+            p2,
+            p3,
+            p4,
+            round(lat * 1e7),
+            round(lon * 1e7),
+            z,
+            mission_type,
+        )
 
     def wait_any(self, kinds: tuple[str, ...], timeout_s: float):
         t = 0.0

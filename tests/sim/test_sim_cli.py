@@ -22,22 +22,25 @@ def test_bench_sim_json_has_the_figures() -> None:
     assert data["datagrams_received"] > 2 * 20 * 20  # at least the two 10 Hz streams
 
 
-@pytest.mark.parametrize("args, field", [
-    (["--home", "47.3,abc"], "--home"),
-    (["--home", "95,8,400"], "--home"),
-    (["--home", "1,2,3,4"], "--home"),
-    (["--signing-key", "xyz"], "--signing-key"),
-    (["--signing-key", "00ff"], "--signing-key"),
-    (["--speedup", "0"], "speedup"),
-    (["--vehicles", "0"], "vehicles"),
-    (["--turbulence", "5"], "turbulence"),
-    (["--wind-speed", "-3"], "wind speed"),
-    (["--packet-loss", "1.5"], "packet loss"),
-    (["--spacing-m", "-1"], "--spacing-m"),
-    (["--kill", "3@10"], "--kill"),
-    (["--kill", "1-10"], "--kill"),
-    (["--link-loss-s", "0"], "--link-loss-s"),
-])
+@pytest.mark.parametrize(
+    "args, field",
+    [
+        (["--home", "47.3,abc"], "--home"),
+        (["--home", "95,8,400"], "--home"),
+        (["--home", "1,2,3,4"], "--home"),
+        (["--signing-key", "xyz"], "--signing-key"),
+        (["--signing-key", "00ff"], "--signing-key"),
+        (["--speedup", "0"], "speedup"),
+        (["--vehicles", "0"], "vehicles"),
+        (["--turbulence", "5"], "turbulence"),
+        (["--wind-speed", "-3"], "wind speed"),
+        (["--packet-loss", "1.5"], "packet loss"),
+        (["--spacing-m", "-1"], "--spacing-m"),
+        (["--kill", "3@10"], "--kill"),
+        (["--kill", "1-10"], "--kill"),
+        (["--link-loss-s", "0"], "--link-loss-s"),
+    ],
+)
 def test_sim_bad_input_is_one_line_and_exit_2(args: list[str], field: str) -> None:
     result = runner.invoke(app, ["sim", *args])
     assert result.exit_code == 2, result.output
@@ -57,9 +60,18 @@ def test_bench_sim_bad_input() -> None:
 
 
 def test_options_become_a_config() -> None:
-    cfg = config_from_options(vehicles=3, home="47.1,8.2,500", speedup=4, wind_speed_m_s=5,
-                              wind_from_deg=90, turbulence=0.2, seed=9,
-                              signing_key="ab" * 32, link_loss_s=7, kill=["2@30.5"])
+    cfg = config_from_options(
+        vehicles=3,
+        home="47.1,8.2,500",
+        speedup=4,
+        wind_speed_m_s=5,
+        wind_from_deg=90,
+        turbulence=0.2,
+        seed=9,
+        signing_key="ab" * 32,
+        link_loss_s=7,
+        kill=["2@30.5"],
+    )
     assert (cfg.home_lat_deg, cfg.home_lon_deg, cfg.home_alt_amsl_m) == (47.1, 8.2, 500.0)
     assert cfg.wind.speed_m_s == 5 and cfg.wind.from_deg == 90 and cfg.signing_key == b"\xab" * 32
     assert cfg.faults.link_loss_timeout_s == 7 and cfg.vehicles == 3
@@ -69,8 +81,12 @@ def test_options_become_a_config() -> None:
 
 def test_run_prints_one_line_per_vehicle() -> None:
     lines: list[str] = []
-    cfg = SimConfig(vehicles=3, ports=PortPlan(offboard_bind_base=0, offboard_remote_base=None,
-                                               gcs_bind_base=0, gcs_remote_port=None))
+    cfg = SimConfig(
+        vehicles=3,
+        ports=PortPlan(
+            offboard_bind_base=0, offboard_remote_base=None, gcs_bind_base=0, gcs_remote_port=None
+        ),
+    )
     run_until_interrupted(cfg, echo=lines.append, duration_s=0.3)
     vehicle_lines = [line for line in lines if line.startswith("vehicle")]
     assert [line.split()[2] for line in vehicle_lines] == ["1:", "2:", "3:"]

@@ -46,16 +46,16 @@ def test_gcs_link_loss_triggers_rtl_and_lands_at_home() -> None:
     g = Ground(sim)
     try:
         v = g.vehicle
-        assert g.upload(square_items(v.home_lat_deg, v.home_lon_deg, 200.0, 20.0,
-                                     rtl=False)) == 0
+        assert g.upload(square_items(v.home_lat_deg, v.home_lon_deg, 200.0, 20.0, rtl=False)) == 0
         g.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
         g.set_mode(4, 4)
         assert g.run_until(lambda: v.mission_seq >= 2, 60.0)
         # the ground goes silent (no heartbeats): after COM_DL_LOSS_T the vehicle returns
         g.run_for(4.0, heartbeat=False)
         assert v.mode.name == "MISSION"
-        text = g.wait("STATUSTEXT", lambda m: "link lost" in str(m.text), timeout_s=2.0,
-                      heartbeat=False)
+        text = g.wait(
+            "STATUSTEXT", lambda m: "link lost" in str(m.text), timeout_s=2.0, heartbeat=False
+        )
         assert text is not None and v.mode.name == "RTL"
         assert g.run_until(lambda: not v.armed, 200.0, heartbeat=False)
         assert math.hypot(v.body.east_m, v.body.north_m) < 0.5
@@ -108,15 +108,21 @@ def _hostile_datagrams(rng: random.Random, ground: Ground) -> list[bytes]:
     out += [b"\xfd\xff" + bytes(10), b"\xfe" * 2000, b"\xfd" * 65000]
     # valid frames with hostile contents: NaN/inf params, out-of-range indices
     mav = ground.mav
-    out.append(mav.command_long_encode(1, 1, 176, 0, math.nan, math.inf, -math.inf, 0, 0, 0,
-                                       0).pack(mav))
+    out.append(
+        mav.command_long_encode(1, 1, 176, 0, math.nan, math.inf, -math.inf, 0, 0, 0, 0).pack(mav)
+    )
     out.append(mav.param_request_read_encode(1, 1, b"", 30000).pack(mav))
     out.append(mav.mission_request_int_encode(1, 1, 65000, 0).pack(mav))
-    out.append(mav.mission_item_int_encode(1, 1, 0, 6, 16, 0, 1, math.nan, 0, 0, 0,
-                                           2**31 - 1, -(2**31), math.inf, 0).pack(mav))
-    out.append(mav.set_position_target_global_int_encode(0, 1, 1, 6, 0, 2**31 - 1, 0,
-                                                          math.nan, 0, 0, 0, 0, 0, 0, 0,
-                                                          0).pack(mav))
+    out.append(
+        mav.mission_item_int_encode(
+            1, 1, 0, 6, 16, 0, 1, math.nan, 0, 0, 0, 2**31 - 1, -(2**31), math.inf, 0
+        ).pack(mav)
+    )
+    out.append(
+        mav.set_position_target_global_int_encode(
+            0, 1, 1, 6, 0, 2**31 - 1, 0, math.nan, 0, 0, 0, 0, 0, 0, 0, 0
+        ).pack(mav)
+    )
     return out
 
 
@@ -133,14 +139,17 @@ def test_a_burst_of_garbage_does_not_stop_the_heartbeat(ground: Ground) -> None:
     assert c.bad_data - before > 300
     assert c.unknown >= 1
     # and it still works: a real command is answered
-    assert ground.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION) == \
-        M.MAV_RESULT_ACCEPTED
+    assert (
+        ground.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+        == M.MAV_RESULT_ACCEPTED
+    )
     assert not v.armed
 
 
 def test_garbage_around_a_good_frame_in_one_datagram(ground: Ground) -> None:
-    good = ground.mav.command_long_encode(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, 148, 0, 0, 0, 0,
-                                          0, 0).pack(ground.mav)
+    good = ground.mav.command_long_encode(
+        1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, 148, 0, 0, 0, 0, 0, 0
+    ).pack(ground.mav)
     ground.send_raw(b"\x00\x13garbage" + good + b"\xfd\x09")
     assert ground.wait("AUTOPILOT_VERSION", timeout_s=1.0) is not None
 
@@ -150,21 +159,46 @@ def test_absurd_targets_are_refused_and_flight_goes_on(ground: Ground) -> None:
     ground.command(M.MAV_CMD_NAV_TAKEOFF)
     ground.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
     ground.run_for(4.0)
-    assert ground.command(M.MAV_CMD_DO_REPOSITION, -1, 1, 0, math.nan, 1000.0, 8.0,
-                          500.0) == M.MAV_RESULT_DENIED
-    assert ground.command(M.MAV_CMD_DO_REPOSITION, -1, 1, 0, math.nan, math.inf, 8.0,
-                          500.0) == M.MAV_RESULT_DENIED
+    assert (
+        ground.command(M.MAV_CMD_DO_REPOSITION, -1, 1, 0, math.nan, 1000.0, 8.0, 500.0)
+        == M.MAV_RESULT_DENIED
+    )
+    assert (
+        ground.command(M.MAV_CMD_DO_REPOSITION, -1, 1, 0, math.nan, math.inf, 8.0, 500.0)
+        == M.MAV_RESULT_DENIED
+    )
     lat, lon = v.lat_lon_deg()
     for _ in range(3):  # an offboard target with a NaN yaw and absurd positions
-        ground.send(ground.mav.set_position_target_global_int_encode(
-            0, 1, 1, 6, 0, round(lat * 1e7), round(lon * 1e7), 5.0, 0, 0, 0, 0, 0, 0, math.nan,
-            0))
-        ground.send(ground.mav.set_position_target_global_int_encode(
-            0, 1, 1, 6, 0, 2**31 - 1, -(2**31), math.inf, 0, 0, 0, 0, 0, 0, 0, 0))
+        ground.send(
+            ground.mav.set_position_target_global_int_encode(
+                0,
+                1,
+                1,
+                6,
+                0,
+                round(lat * 1e7),
+                round(lon * 1e7),
+                5.0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                math.nan,
+                0,
+            )
+        )
+        ground.send(
+            ground.mav.set_position_target_global_int_encode(
+                0, 1, 1, 6, 0, 2**31 - 1, -(2**31), math.inf, 0, 0, 0, 0, 0, 0, 0, 0
+            )
+        )
         ground.run_for(0.2)
     assert ground.set_mode(6, 0) == M.MAV_RESULT_ACCEPTED
     ground.run_for(2.0)
-    assert all(math.isfinite(x) for x in (v.body.east_m, v.body.north_m, v.body.alt_m,
-                                          v.body.yaw_rad))
+    assert all(
+        math.isfinite(x) for x in (v.body.east_m, v.body.north_m, v.body.alt_m, v.body.yaw_rad)
+    )
     assert _count_heartbeats(ground, 3.0) >= 2
     assert v.internal_errors == 0

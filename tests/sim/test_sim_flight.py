@@ -39,10 +39,17 @@ def _fly_square(wind: WindConfig, seed: int = 0) -> dict:
             prev = (e, n)
         g.run_for(1.0)
         mission_state = g.latest["MISSION_CURRENT"].mission_state
-        return {"time_s": sim.sim_time_s - t0, "worst_m": worst_m, "path_m": path_m,
-                "reached": list(v.reached), "end": (v.body.east_m, v.body.north_m),
-                "on_ground": v.body.on_ground, "armed": v.armed, "state": mission_state,
-                "landed": g.latest["EXTENDED_SYS_STATE"].landed_state}
+        return {
+            "time_s": sim.sim_time_s - t0,
+            "worst_m": worst_m,
+            "path_m": path_m,
+            "reached": list(v.reached),
+            "end": (v.body.east_m, v.body.north_m),
+            "on_ground": v.body.on_ground,
+            "armed": v.armed,
+            "state": mission_state,
+            "landed": g.latest["EXTENDED_SYS_STATE"].landed_state,
+        }
     finally:
         g.close()
         sim.stop()
@@ -70,8 +77,9 @@ def test_square_mission_in_wind_stays_in_tolerance_and_costs_time() -> None:
 
 def _airborne(g: Ground, alt_m: float = 10.0) -> None:
     v = g.vehicle
-    g.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan,
-              v.home_alt_amsl_m + alt_m)
+    g.command(
+        M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, v.home_alt_amsl_m + alt_m
+    )
     assert g.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
     assert g.run_until(lambda: v.mode.name == "HOLD" and v.body.alt_m > alt_m - 1.0, 30.0)
 
@@ -90,13 +98,24 @@ def test_rtl_returns_home_and_lands(ground: Ground) -> None:
     v = ground.vehicle
     _airborne(ground, 10.0)
     lat, lon = v.frame.to_geo(60.0, -40.0)
-    msg = ground.mav.command_int_encode(v.system_id, 1, 6, M.MAV_CMD_DO_REPOSITION, 0, 0, -1,
-                                        1, 0, math.nan, round(float(lat) * 1e7),
-                                        round(float(lon) * 1e7), 15.0)
+    msg = ground.mav.command_int_encode(
+        v.system_id,
+        1,
+        6,
+        M.MAV_CMD_DO_REPOSITION,
+        0,
+        0,
+        -1,
+        1,
+        0,
+        math.nan,
+        round(float(lat) * 1e7),
+        round(float(lon) * 1e7),
+        15.0,
+    )
     ground.send(msg)
     assert ground.wait("COMMAND_ACK").result == M.MAV_RESULT_ACCEPTED
-    assert ground.run_until(lambda: math.hypot(v.body.east_m - 60, v.body.north_m + 40) < 1.0,
-                            60.0)
+    assert ground.run_until(lambda: math.hypot(v.body.east_m - 60, v.body.north_m + 40) < 1.0, 60.0)
     assert abs(v.body.alt_m - 15.0) < 1.0
     assert ground.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH) == M.MAV_RESULT_ACCEPTED
     assert ground.latest["HEARTBEAT"].custom_mode != 0
@@ -113,10 +132,16 @@ def test_rtl_in_wind_lands_near_home() -> None:
     try:
         v = g.vehicle
         _airborne(g, 10.0)
-        g.command(M.MAV_CMD_DO_REPOSITION, -1, 1, 0, math.nan,
-                  *map(float, v.frame.to_geo(-50.0, 70.0)), v.home_alt_amsl_m + 20.0)
-        assert g.run_until(lambda: math.hypot(v.body.east_m + 50, v.body.north_m - 70) < 2.0,
-                           60.0)
+        g.command(
+            M.MAV_CMD_DO_REPOSITION,
+            -1,
+            1,
+            0,
+            math.nan,
+            *map(float, v.frame.to_geo(-50.0, 70.0)),
+            v.home_alt_amsl_m + 20.0,
+        )
+        assert g.run_until(lambda: math.hypot(v.body.east_m + 50, v.body.north_m - 70) < 2.0, 60.0)
         assert g.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH) == M.MAV_RESULT_ACCEPTED
         assert g.run_until(lambda: not v.armed, 150.0)
         assert math.hypot(v.body.east_m, v.body.north_m) < 2.0
@@ -135,9 +160,26 @@ def test_change_speed_and_offboard_position_targets(ground: Ground) -> None:
     lat, lon = (float(x) for x in v.frame.to_geo(30.0, 30.0))
 
     def target() -> None:
-        ground.send(ground.mav.set_position_target_global_int_encode(
-            0, v.system_id, 1, 6, 0b0000_1111_1111_1000, round(lat * 1e7), round(lon * 1e7),
-            12.0, 0, 0, 0, 0, 0, 0, 0, 0))
+        ground.send(
+            ground.mav.set_position_target_global_int_encode(
+                0,
+                v.system_id,
+                1,
+                6,
+                0b0000_1111_1111_1000,
+                round(lat * 1e7),
+                round(lon * 1e7),
+                12.0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+            )
+        )
 
     target()
     assert ground.set_mode(6, 0) == M.MAV_RESULT_ACCEPTED
@@ -164,8 +206,9 @@ def test_mission_with_hold_time_speed_change_and_land_item(ground: Ground) -> No
     ground.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
     assert ground.command(M.MAV_CMD_MISSION_START, 0, 0) == M.MAV_RESULT_ACCEPTED
     # the first waypoint is held for its 5 s before it counts as reached
-    assert ground.run_until(lambda: abs(v.body.north_m - 40.0) < 1.0 and v.body.alt_m > 14.3,
-                            60.0, step_s=0.1)
+    assert ground.run_until(
+        lambda: abs(v.body.north_m - 40.0) < 1.0 and v.body.alt_m > 14.3, 60.0, step_s=0.1
+    )
     arrived_s = v.sim_time_s
     assert ground.wait("MISSION_ITEM_REACHED", lambda m: m.seq == 0, timeout_s=10.0)
     assert v.sim_time_s - arrived_s >= 4.8
@@ -194,8 +237,12 @@ def test_lockstep_runs_are_deterministic(seed: int) -> None:
 def test_a_team_flies_at_once_and_one_lost_vehicle_does_not_stop_the_others() -> None:
     from sim import FaultConfig
 
-    sim = make_sim(vehicles=3, spacing_m=20.0, wind=WindConfig(speed_m_s=3.0, turbulence=0.2),
-                   faults=FaultConfig(kill_at_s={1: 40.0}))
+    sim = make_sim(
+        vehicles=3,
+        spacing_m=20.0,
+        wind=WindConfig(speed_m_s=3.0, turbulence=0.2),
+        faults=FaultConfig(kill_at_s={1: 40.0}),
+    )
     grounds = [Ground(sim, i) for i in range(3)]
     try:
         for g in grounds:

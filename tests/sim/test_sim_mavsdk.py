@@ -41,9 +41,15 @@ def _until(pred: Callable[[], bool], timeout_s: float) -> bool:
 @pytest.mark.timeout(90)
 def test_mavsdk_connects_uploads_flies_and_returns() -> None:
     port = _free_udp_port()
-    config = SimConfig(speedup=20.0, ports=PortPlan(offboard_bind_base=0,
-                                                    offboard_remote_base=port,
-                                                    gcs_bind_base=None, gcs_remote_port=None))
+    config = SimConfig(
+        speedup=20.0,
+        ports=PortPlan(
+            offboard_bind_base=0,
+            offboard_remote_base=port,
+            gcs_bind_base=None,
+            gcs_remote_port=None,
+        ),
+    )
     with Simulator(config) as sim:
         v = sim.vehicles[0]
         sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
@@ -52,8 +58,10 @@ def test_mavsdk_connects_uploads_flies_and_returns() -> None:
             system = sdk.first_autopilot(10.0)
             assert system is not None, "MAVSDK did not discover the vehicle"
             tel, act, mr = Telemetry(system), Action(system), MissionRaw(system)
-            assert _until(lambda: tel.health().is_home_position_ok
-                          and tel.health().is_global_position_ok, 10.0)
+            assert _until(
+                lambda: tel.health().is_home_position_ok and tel.health().is_global_position_ok,
+                10.0,
+            )
             assert tel.health().is_armable
             param = Param(system)
             assert param.get_param_float("MIS_TAKEOFF_ALT") == pytest.approx(2.5)
@@ -65,14 +73,29 @@ def test_mavsdk_connects_uploads_flies_and_returns() -> None:
             lat, lon = v.home_lat_deg, v.home_lon_deg
             d = 30.0 / 111_320.0
             corners = [(lat + d, lon), (lat + d, lon + d), (lat, lon + d), (lat, lon)]
-            items = [MissionItem(seq=i, frame=6, command=16, current=int(i == 0), autocontinue=1,
-                                 param1=0.0, param2=2.0, param3=0.0, param4=math.nan,
-                                 x=round(a * 1e7), y=round(b * 1e7), z=12.0, mission_type=0)
-                     for i, (a, b) in enumerate(corners)]
+            items = [
+                MissionItem(
+                    seq=i,
+                    frame=6,
+                    command=16,
+                    current=int(i == 0),
+                    autocontinue=1,
+                    param1=0.0,
+                    param2=2.0,
+                    param3=0.0,
+                    param4=math.nan,
+                    x=round(a * 1e7),
+                    y=round(b * 1e7),
+                    z=12.0,
+                    mission_type=0,
+                )
+                for i, (a, b) in enumerate(corners)
+            ]
             mr.upload_mission(items)
             back = mr.download_mission()
-            assert [(it.seq, it.command, it.x, it.y) for it in back] == \
-                [(it.seq, it.command, it.x, it.y) for it in items]
+            assert [(it.seq, it.command, it.x, it.y) for it in back] == [
+                (it.seq, it.command, it.x, it.y) for it in items
+            ]
 
             act.arm()
             assert _until(tel.armed, 3.0)

@@ -25,11 +25,18 @@ def _free_udp_port() -> int:
 @pytest.mark.timeout(60)
 def test_mavutil_ground_uploads_arms_and_flies_a_mission() -> None:
     port = _free_udp_port()
-    config = SimConfig(speedup=20.0, ports=PortPlan(offboard_bind_base=0,
-                                                    offboard_remote_base=port,
-                                                    gcs_bind_base=None, gcs_remote_port=None))
-    conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255,
-                                      source_component=190)
+    config = SimConfig(
+        speedup=20.0,
+        ports=PortPlan(
+            offboard_bind_base=0,
+            offboard_remote_base=port,
+            gcs_bind_base=None,
+            gcs_remote_port=None,
+        ),
+    )
+    conn = mavutil.mavlink_connection(
+        f"udpin:127.0.0.1:{port}", source_system=255, source_component=190
+    )
     try:
         with Simulator(config) as sim:
             v = sim.vehicles[0]
@@ -43,16 +50,31 @@ def test_mavutil_ground_uploads_arms_and_flies_a_mission() -> None:
             points = [(lat + d, lon), (lat + d, lon + d)]
             conn.mav.mission_count_send(1, 1, len(points), 0)
             while True:
-                m = conn.recv_match(type=["MISSION_REQUEST_INT", "MISSION_ACK"], blocking=True,
-                                    timeout=3)
+                m = conn.recv_match(
+                    type=["MISSION_REQUEST_INT", "MISSION_ACK"], blocking=True, timeout=3
+                )
                 assert m is not None
                 if m.get_type() == "MISSION_ACK":
                     assert m.type == 0
                     break
                 a, b = points[m.seq]
-                conn.mav.mission_item_int_send(1, 1, m.seq, 6, 16, int(m.seq == 0), 1, 0, 2, 0,
-                                               math.nan, round(a * 1e7), round(b * 1e7), 10.0,
-                                               0)
+                conn.mav.mission_item_int_send(
+                    1,
+                    1,
+                    m.seq,
+                    6,
+                    16,
+                    int(m.seq == 0),
+                    1,
+                    0,
+                    2,
+                    0,
+                    math.nan,
+                    round(a * 1e7),
+                    round(b * 1e7),
+                    10.0,
+                    0,
+                )
             conn.arducopter_arm()
             assert conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=3).result == 0
             conn.set_mode_px4("MISSION", None, None)

@@ -181,9 +181,25 @@ def test_legacy_float_mission_items_are_accepted(ground: Ground) -> None:
         req = ground.wait("MISSION_REQUEST_INT", lambda m, s=seq: m.seq == s)
         assert req is not None
         frame, command, p1, p2, p3, p4, lat, lon, z = items[seq]
-        ground.send(ground.mav.mission_item_encode(v.system_id, 1, seq, frame, command,
-                                                   int(seq == 0), 1, p1, p2, p3, p4, lat, lon,
-                                                   z, 0))
+        ground.send(
+            ground.mav.mission_item_encode(
+                v.system_id,
+                1,
+                seq,
+                frame,
+                command,
+                int(seq == 0),
+                1,
+                p1,
+                p2,
+                p3,
+                p4,
+                lat,
+                lon,
+                z,
+                0,
+            )
+        )
     assert ground.wait("MISSION_ACK").type == M.MAV_MISSION_ACCEPTED
     assert abs(v.mission_items[2].x - round(items[2][6] * 1e7)) <= 40  # float32 degrees: ~0.4 m
 
@@ -198,10 +214,16 @@ def test_qgc_style_items_with_non_int_frames_carry_degE7(ground: Ground) -> None
 
 
 @settings(max_examples=20, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), drop=st.floats(0.0, 0.4), dup=st.floats(0.0, 0.5),
-       hold_back=st.floats(0.0, 0.4), count=st.integers(1, 12))
-def test_upload_over_a_hostile_link_is_all_or_nothing(seed: int, drop: float, dup: float,
-                                                      hold_back: float, count: int) -> None:
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    drop=st.floats(0.0, 0.4),
+    dup=st.floats(0.0, 0.5),
+    hold_back=st.floats(0.0, 0.4),
+    count=st.integers(1, 12),
+)
+def test_upload_over_a_hostile_link_is_all_or_nothing(
+    seed: int, drop: float, dup: float, hold_back: float, count: int
+) -> None:
     """Whatever is lost, duplicated or reordered, the vehicle ends with the whole new plan
     (ACK accepted) or keeps the whole old one."""
     rng = random.Random(seed)
@@ -212,8 +234,10 @@ def test_upload_over_a_hostile_link_is_all_or_nothing(seed: int, drop: float, du
         old = square_items(v.home_lat_deg, v.home_lon_deg, side_m=30.0)
         assert g.upload(old) == M.MAV_MISSION_ACCEPTED
         old_plan = list(v.mission_items)
-        new = [(6, 16, 0.0, 1.0, 0.0, math.nan, v.home_lat_deg + i * 1e-5, v.home_lon_deg,
-                10.0 + i) for i in range(count)]
+        new = [
+            (6, 16, 0.0, 1.0, 0.0, math.nan, v.home_lat_deg + i * 1e-5, v.home_lon_deg, 10.0 + i)
+            for i in range(count)
+        ]
         held: list = []
 
         def lossy_send(msg) -> None:
@@ -241,8 +265,9 @@ def test_upload_over_a_hostile_link_is_all_or_nothing(seed: int, drop: float, du
             lossy_send(g.item(m.seq, new[m.seq]))
         g.run_for(6.0)  # let any half-finished transfer time out
         if ack is not None and ack.type == M.MAV_MISSION_ACCEPTED:
-            assert [(it.seq, it.z) for it in v.mission_items] == \
-                [(i, 10.0 + i) for i in range(count)]
+            assert [(it.seq, it.z) for it in v.mission_items] == [
+                (i, 10.0 + i) for i in range(count)
+            ]
         else:
             assert v.mission_items == old_plan
         assert not v.mission.busy

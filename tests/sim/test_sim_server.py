@@ -25,9 +25,17 @@ def test_lockstep_time_is_exact_and_stop_frees_the_ports() -> None:
     sim.advance(10.0)
     assert sim.sim_time_ns == 10_000_000_000 and sim.vehicles[0].sim_time_s == 10.0
     sim.stop()
-    again = Simulator(SimConfig(lockstep=True, ports=PortPlan(
-        offboard_bind_base=port, offboard_remote_base=None, gcs_bind_base=None,
-        gcs_remote_port=None))).start()
+    again = Simulator(
+        SimConfig(
+            lockstep=True,
+            ports=PortPlan(
+                offboard_bind_base=port,
+                offboard_remote_base=None,
+                gcs_bind_base=None,
+                gcs_remote_port=None,
+            ),
+        )
+    ).start()
     assert again.endpoints[0].ports == (port,)
     again.stop()
 

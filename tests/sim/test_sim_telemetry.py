@@ -20,8 +20,15 @@ def test_heartbeat_and_default_streams(ground: Ground) -> None:
         counts[m.get_type()] = counts.get(m.get_type(), 0) + 1
     assert 2 <= counts["HEARTBEAT"] <= 4
     assert counts["GLOBAL_POSITION_INT"] >= 25 and counts["ATTITUDE"] >= 25  # 10 Hz
-    for kind in ("SYS_STATUS", "VFR_HUD", "GPS_RAW_INT", "EXTENDED_SYS_STATE", "BATTERY_STATUS",
-                 "HOME_POSITION", "MISSION_CURRENT"):
+    for kind in (
+        "SYS_STATUS",
+        "VFR_HUD",
+        "GPS_RAW_INT",
+        "EXTENDED_SYS_STATE",
+        "BATTERY_STATUS",
+        "HOME_POSITION",
+        "MISSION_CURRENT",
+    ):
         assert counts.get(kind, 0) >= 1, kind
     hb = ground.latest["HEARTBEAT"]
     assert (hb.type, hb.autopilot) == (M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4)
@@ -54,12 +61,18 @@ def test_vehicles_follow_the_system_id_and_spacing_convention() -> None:
 
 
 def test_request_message_and_autopilot_version(ground: Ground) -> None:
-    assert ground.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION) == \
-        M.MAV_RESULT_ACCEPTED
+    assert (
+        ground.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+        == M.MAV_RESULT_ACCEPTED
+    )
     av = ground.wait("AUTOPILOT_VERSION", timeout_s=1.0)
-    for bit in (M.MAV_PROTOCOL_CAPABILITY_MISSION_INT, M.MAV_PROTOCOL_CAPABILITY_MAVLINK2,
-                M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT, M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE,
-                M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY):
+    for bit in (
+        M.MAV_PROTOCOL_CAPABILITY_MISSION_INT,
+        M.MAV_PROTOCOL_CAPABILITY_MAVLINK2,
+        M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT,
+        M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE,
+        M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY,
+    ):
         assert av.capabilities & bit
     assert av.capabilities == CAPABILITIES
     assert ground.command(M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1) == M.MAV_RESULT_ACCEPTED
@@ -69,24 +82,34 @@ def test_request_message_and_autopilot_version(ground: Ground) -> None:
 
 
 def test_set_message_interval(ground: Ground) -> None:
-    assert ground.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
-                          500_000) == M.MAV_RESULT_ACCEPTED
-    assert ground.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE,
-                          -1) == M.MAV_RESULT_ACCEPTED
+    assert (
+        ground.command(
+            M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 500_000
+        )
+        == M.MAV_RESULT_ACCEPTED
+    )
+    assert (
+        ground.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, -1)
+        == M.MAV_RESULT_ACCEPTED
+    )
     ground.inbox.clear()
     ground.wait("__none__", timeout_s=4.0)
     gpi = sum(1 for m in ground.inbox if m.get_type() == "GLOBAL_POSITION_INT")
     att = sum(1 for m in ground.inbox if m.get_type() == "ATTITUDE")
     assert 7 <= gpi <= 10 and att == 0
-    assert ground.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE,
-                          0) == M.MAV_RESULT_ACCEPTED  # back to its default
+    assert (
+        ground.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, 0)
+        == M.MAV_RESULT_ACCEPTED
+    )  # back to its default
     ground.inbox.clear()
     ground.wait("__none__", timeout_s=1.0)
     assert sum(1 for m in ground.inbox if m.get_type() == "ATTITUDE") >= 8
     # the heartbeat cannot be stopped or slowed below 1 Hz from outside
     for interval_us in (-1, 5_000_000):
-        assert ground.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_HEARTBEAT,
-                              interval_us) == M.MAV_RESULT_DENIED
+        assert (
+            ground.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_HEARTBEAT, interval_us)
+            == M.MAV_RESULT_DENIED
+        )
 
 
 def test_parameters_read_set_and_list(ground: Ground) -> None:
@@ -94,8 +117,7 @@ def test_parameters_read_set_and_list(ground: Ground) -> None:
     ground.send(ground.mav.param_request_read_encode(1, 1, b"MIS_TAKEOFF_ALT", -1))
     pv = ground.wait("PARAM_VALUE")
     assert pv.param_id == "MIS_TAKEOFF_ALT" and pv.param_value == 2.5
-    ground.send(ground.mav.param_set_encode(1, 1, b"MPC_XY_CRUISE", 7.5,
-                                            M.MAV_PARAM_TYPE_REAL32))
+    ground.send(ground.mav.param_set_encode(1, 1, b"MPC_XY_CRUISE", 7.5, M.MAV_PARAM_TYPE_REAL32))
     pv = ground.wait("PARAM_VALUE", lambda m: m.param_id == "MPC_XY_CRUISE")
     assert pv.param_value == 7.5 and v.cruise_m_s == 7.5
     ground.send(ground.mav.param_request_list_encode(1, 1))
@@ -121,8 +143,10 @@ def test_pre_arm_refusal_with_a_reason(ground: Ground) -> None:
     text = ground.wait("STATUSTEXT", lambda m: "Preflight Fail" in str(m.text))
     assert text is not None and "battery" in str(text.text)
     ground.run_for(1.5)
-    assert not ground.latest["SYS_STATUS"].onboard_control_sensors_health & \
-        M.MAV_SYS_STATUS_PREARM_CHECK
+    assert (
+        not ground.latest["SYS_STATUS"].onboard_control_sensors_health
+        & M.MAV_SYS_STATUS_PREARM_CHECK
+    )
     # mission mode without a mission is refused too
     assert ground.set_mode(4, 4) == M.MAV_RESULT_DENIED
     # a forced arm goes through
@@ -163,8 +187,9 @@ def test_low_battery_returns_and_fence_breach_returns() -> None:
     g = Ground(sim)
     try:
         v = g.vehicle
-        g.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan,
-                  v.home_alt_amsl_m + 10)
+        g.command(
+            M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, v.home_alt_amsl_m + 10
+        )
         g.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
         g.run_for(5.0)
         v.battery.frac = 0.16
@@ -183,8 +208,10 @@ def test_low_battery_returns_and_fence_breach_returns() -> None:
         d = 50.0 / 111_320.0
         dl = d / math.cos(math.radians(v.home_lat_deg))
         lat, lon = v.home_lat_deg, v.home_lon_deg
-        fence = [(5, 5001, 4.0, 0, 0, 0, lat + a, lon + b, 0.0)
-                 for a, b in [(-d, -dl), (d, -dl), (d, dl), (-d, dl)]]
+        fence = [
+            (5, 5001, 4.0, 0, 0, 0, lat + a, lon + b, 0.0)
+            for a, b in [(-d, -dl), (d, -dl), (d, dl), (-d, dl)]
+        ]
         assert g.upload(fence, 1) == 0
         _airborne_then_reposition(g, 120.0, 0.0)
         assert g.run_until(lambda: v.mode == Mode.RTL, 60.0)
@@ -197,10 +224,11 @@ def test_low_battery_returns_and_fence_breach_returns() -> None:
 
 def _airborne_then_reposition(g: Ground, east_m: float, north_m: float) -> None:
     v = g.vehicle
-    g.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan,
-              v.home_alt_amsl_m + 10)
+    g.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, v.home_alt_amsl_m + 10)
     g.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
     g.run_until(lambda: v.mode == Mode.HOLD and v.body.alt_m > 9.0, 30.0)
     lat, lon = (float(x) for x in v.frame.to_geo(east_m, north_m))
-    assert g.command(M.MAV_CMD_DO_REPOSITION, -1, 1, 0, math.nan, lat, lon,
-                     v.home_alt_amsl_m + 10) == M.MAV_RESULT_ACCEPTED
+    assert (
+        g.command(M.MAV_CMD_DO_REPOSITION, -1, 1, 0, math.nan, lat, lon, v.home_alt_amsl_m + 10)
+        == M.MAV_RESULT_ACCEPTED
+    )
