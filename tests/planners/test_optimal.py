@@ -6,6 +6,8 @@ import itertools
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 pytest.importorskip("ortools")
 
@@ -128,3 +130,34 @@ def test_optimal_refuses_large_grids():
     env.reset(0)
     with pytest.raises(ConfigError, match="small grids"):
         OptimalPlanner().reset(env)
+
+
+@settings(max_examples=8, deadline=None)
+@given(
+    h=st.integers(2, 4),
+    w=st.integers(3, 4),
+    n=st.integers(1, 2),
+    k=st.sampled_from([1, 3]),
+    seed=st.integers(0, 10_000),
+)
+def test_lower_bound_and_optimum_agree_with_brute_force_on_random_tiny_maps(h, w, n, k, seed):
+    rng = np.random.default_rng(seed)
+    cfg = TaskConfig(
+        size=(h, w),
+        agents=n,
+        sensors=(k,) * n,
+        obstacle_density=0.15,
+        far_field=2,
+        near_field=3,
+        max_steps=30,
+    )
+    env = CoverageEnv(cfg, 1)
+    env.reset(int(rng.integers(1 << 30)))
+    inst = env.instances
+    free = inst.area[0] & ~inst.obstacles[0]
+    starts = inst.starts[0]
+    exact = brute_force(free, inst.needed[0], starts, cfg.sensors)
+    lb = int(lower_bounds(inst, env.sensor_k)[0])
+    assert lb <= exact
+    plan = solve_instance(free, inst.needed[0], starts, env.sensor_k, lb, 30, 20.0)
+    assert plan is not None and plan.horizon == exact
