@@ -97,8 +97,9 @@ def _provenance() -> dict[str, str]:
             out[dist] = "missing"
     try:
         repo = Path(__file__).resolve().parents[1]
-        rev = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True,
-                             text=True, timeout=5)
+        rev = subprocess.run(
+            ["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5
+        )
         out["git_revision"] = rev.stdout.strip() if rev.returncode == 0 else "unknown"
     except (OSError, subprocess.SubprocessError):
         out["git_revision"] = "unknown"
@@ -133,15 +134,21 @@ def plan(
             out_dir = Path(mission.output or "logs") / f"{mission.name}-{stamp}"
         else:
             out_dir = Path(out)
-        result = plan_mission(mission, out_dir, planners=planner or None,
-                              provenance=_provenance())
+        result = plan_mission(mission, out_dir, planners=planner or None, provenance=_provenance())
     except InputError as err:
         _fail(str(err))
         return
     if as_json:
-        typer.echo(json.dumps({"out": str(result.out_dir), "files": result.files,
-                               "timings_s": result.timings_s,
-                               "planners": [r.row() for r in result.runs.values()]}))
+        typer.echo(
+            json.dumps(
+                {
+                    "out": str(result.out_dir),
+                    "files": result.files,
+                    "timings_s": result.timings_s,
+                    "planners": [r.row() for r in result.runs.values()],
+                }
+            )
+        )
     elif quiet:
         typer.echo(str(result.out_dir))
     else:
@@ -194,8 +201,11 @@ def bench_plan(
     from uavcover.mission.bench import bench_plan as run
     from uavcover.mission.bench import print_bench
 
-    paths = [Path(m) for m in missions] if missions else [
-        Path("missions/example.yaml"), Path("missions/large.yaml")]
+    paths = (
+        [Path(m) for m in missions]
+        if missions
+        else [Path("missions/example.yaml"), Path("missions/large.yaml")]
+    )
     try:
         report = run(paths, planners=planner or None, end_to_end=end_to_end)
     except InputError as err:
@@ -236,6 +246,7 @@ def eval_(
     ] = None,
 ) -> None:
     """Evaluate a planner on the gridworld task (evaluation collision mode: deactivate)."""
+    import uavcover.learn  # noqa: F401  (registers the learned planners: emac, iac, iql)
     from uavcover.env.config import TaskConfig
     from uavcover.planners import planner_info
     from uavcover.planners.evaluate import evaluate, print_report
@@ -308,10 +319,20 @@ def sim_(
 
     try:
         config = config_from_options(
-            vehicles=vehicles, home=home, spacing_m=spacing_m, speedup=speedup,
-            wind_speed_m_s=wind_speed, wind_from_deg=wind_from, turbulence=turbulence,
-            seed=seed, signing_key=signing_key, bind=bind, link_loss_s=link_loss_s,
-            packet_loss=packet_loss, kill=kill)
+            vehicles=vehicles,
+            home=home,
+            spacing_m=spacing_m,
+            speedup=speedup,
+            wind_speed_m_s=wind_speed,
+            wind_from_deg=wind_from,
+            turbulence=turbulence,
+            seed=seed,
+            signing_key=signing_key,
+            bind=bind,
+            link_loss_s=link_loss_s,
+            packet_loss=packet_loss,
+            kill=kill,
+        )
         run_until_interrupted(config, echo=typer.echo)
     except ValueError as err:
         _fail(str(err))
@@ -343,6 +364,67 @@ def bench_sim(
         typer.echo(json.dumps(result))
     else:
         print_report(result)
+
+
+@app.command("train")
+def train_(
+    algo: Annotated[str, typer.Option(help="Algorithm: emac (the paper's), emac-ppo, iac, iql.")],
+    size: Annotated[int | None, typer.Option(help="Grid side M (default 16).")] = None,
+    agents: Annotated[int | None, typer.Option(help="Team size n (default 3).")] = None,
+    sensors: Annotated[
+        str | None, typer.Option(help="Sensor side k per agent, e.g. 7,7,9.")
+    ] = None,
+    obstacle_density: Annotated[
+        float | None, typer.Option(help="Fraction of obstacle cells.")
+    ] = None,
+    max_steps: Annotated[int | None, typer.Option(help="Episode timeout (steps).")] = None,
+    episodes: Annotated[int | None, typer.Option(help="Training episodes (default 15000).")] = None,
+    envs: Annotated[int | None, typer.Option(help="Parallel environments per batch.")] = None,
+    seed: Annotated[int, typer.Option(help="Seed of parameters, sampling and instances.")] = 0,
+    time_limit: Annotated[
+        float | None, typer.Option(help="Stop after this many seconds of training.")
+    ] = None,
+    eval_every: Annotated[
+        int | None, typer.Option(help="Episodes between greedy evaluations.")
+    ] = None,
+    out: Annotated[
+        str | None, typer.Option(help="Output folder (default logs/train-ALGO-TIME).")
+    ] = None,
+) -> None:
+    """Train a policy: progress bar, curve.csv, curve.png and a checkpoint policy.pt."""
+    import time as _time
+    from pathlib import Path
+
+    from uavcover.learn.runner import make_config, run
+
+    ks = _parse_sensors(sensors)
+    try:
+        config = make_config(
+            algo,
+            size=size,
+            agents=agents if agents is not None else (len(ks) if ks else None),
+            sensors=ks,
+            obstacle_density=obstacle_density,
+            max_steps=max_steps,
+            episodes=episodes,
+            envs=envs,
+            seed=seed,
+            time_limit_s=time_limit,
+            eval_every=eval_every,
+        )
+    except InputError as err:
+        _fail(str(err))
+        return
+    folder = Path(out) if out else Path("logs") / f"train-{algo}-{_time.strftime('%Y%m%d-%H%M%S')}"
+    summary = run(algo, config, folder)
+    typer.echo(
+        f"{algo}: {summary['episodes']} episodes in {summary['wall_s']:.0f} s "
+        f"({summary['agent_steps_per_s']:,.0f} agent-steps/s); greedy completion "
+        f"{summary['final_eval_completion']:.2f} steps, "
+        f"coverage {summary['final_eval_coverage']:.3f}"
+    )
+    typer.echo(f"checkpoint: {folder / 'policy.pt'}  curve: {folder / 'curve.png'}")
+
 
 def main() -> None:
     """Console-script entry point."""

@@ -86,7 +86,7 @@ def run(algo: str, config: Any, out: Path, show_progress: bool = True) -> dict[s
         "agent_steps": result.agent_steps,
         "wall_s": round(result.wall_s, 2),
         "agent_steps_per_s": round(result.agent_steps / max(result.wall_s, 1e-9), 1),
-        "torch": torch.__version__,
+        "torch": str(torch.__version__),
         "python": platform.python_version(),
         "final_eval_completion": result.curve.rows[-1]["eval_completion"],
         "final_eval_coverage": result.curve.rows[-1]["eval_coverage"],

@@ -1,0 +1,63 @@
+"""`uavcover train` writes a checkpoint, the curve (CSV and PNG) and its settings."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import torch
+from typer.testing import CliRunner
+
+from uavcover.cli import app
+
+runner = CliRunner()
+
+
+def test_train_cli_writes_its_outputs(tmp_path) -> None:
+    out = tmp_path / "run"
+    result = runner.invoke(
+        app,
+        [
+            "train",
+            "--algo",
+            "emac-ppo",
+            "--size",
+            "8",
+            "--sensors",
+            "3,5",
+            "--max-steps",
+            "20",
+            "--episodes",
+            "64",
+            "--envs",
+            "32",
+            "--eval-every",
+            "32",
+            "--seed",
+            "2",
+            "--out",
+            str(out),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    assert "checkpoint:" in result.output
+    ckpt = torch.load(out / "policy.pt", weights_only=True)
+    assert ckpt["algo"] == "emac-ppo" and ckpt["task"]["sensors"] == [3, 5]
+    assert ckpt["config"]["seed"] == 2 and ckpt["meta"]["episodes"] == 64
+    with open(out / "curve.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [int(r["episodes"]) for r in rows] == [0, 32, 64]
+    assert (out / "curve.png").read_bytes()[:4] == b"\x89PNG"
+    summary = json.loads((out / "train.json").read_text())
+    assert summary["agent_steps_per_s"] > 0
+
+
+def test_train_cli_bad_input_exits_2(tmp_path) -> None:
+    result = runner.invoke(app, ["train", "--algo", "ddpg", "--out", str(tmp_path / "x")])
+    assert result.exit_code == 2
+    assert "unknown algorithm" in result.output
+    result = runner.invoke(
+        app, ["train", "--algo", "emac", "--sensors", "4", "--out", str(tmp_path / "y")]
+    )
+    assert result.exit_code == 2 and "odd" in result.output
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
