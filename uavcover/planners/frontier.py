@@ -95,33 +95,40 @@ def assign_targets(
     src = np.zeros((e, n, h, w), dtype=bool)
     src[np.arange(e)[:, None], np.arange(n)[None, :], pos[..., 0], pos[..., 1]] = True
     dist = bfs_distance(traversable.reshape(e * n, h, w), src.reshape(e * n, h, w))
-    dist = dist.reshape(e, n, h, w).astype(np.float64)
-    candidate = known & traversable & (dist < UNREACHED)
+    dist = dist.reshape(e, n, h, w)
+    reachable = dist < UNREACHED
+    dist = dist.astype(np.float64)
+    ks = env.sensor_k
+    base_gain = _gains(unseen, ks)
+    candidate = known & traversable & reachable & (base_gain > 0)
     # an agent whose known cells all see nothing new (k = 1, or a stale view) may head
     # into the unknown instead
-    blind = ~(candidate & (_gains(unseen, env.sensor_k) > 0)).any(axis=(2, 3))
-    candidate |= blind[:, :, None, None] & traversable & (dist < UNREACHED)
-    ks = env.sensor_k
+    blind = ~candidate.any(axis=(2, 3))
+    candidate |= blind[:, :, None, None] & traversable & reachable & (base_gain > 0)
+    # a frontier whose gain teammates have all claimed ranks below every unclaimed one,
+    # but still beats standing idle
+    if beta is None:  # gain per step: the footprint is sensed on arrival, step V + 1
+        per_gain = 1.0 / (dist + 1.0)
+        fallback = (_CLAIMED + base_gain) - dist
+    else:
+        per_gain = 1.0
+        fallback = (_CLAIMED + base_gain) - beta * dist
+    fallback = np.where(candidate, fallback, -np.inf)
     live = env.active & ~env.done[:, None]
     targets = pos.copy()
     claimed = np.zeros((e, h, w), dtype=bool)
     taken = np.zeros((e, h, w), dtype=bool)
     todo = live.copy()
     env_idx = np.arange(e)
-    base_gain = _gains(unseen, ks)
     for _ in range(n):
         if not todo.any():
             break
         gain = _gains(unseen & ~claimed[:, None], ks)
-        # a frontier whose gain teammates have all claimed ranks below every unclaimed one,
-        # but still beats standing idle
-        value = np.where(gain > 0, gain.astype(np.float64), _CLAIMED + base_gain)
-        ok = candidate & (base_gain > 0) & ~taken[:, None] & todo[:, :, None, None]
-        if beta is None:  # gain per step: the footprint is sensed on arrival, step V + 1
-            score = np.where(value > 0, value / (dist + 1.0), value - dist)
-        else:
-            score = value - beta * dist
-        util = np.where(ok, score, -np.inf).reshape(e, -1)
+        score = gain * per_gain if beta is None else gain - beta * dist
+        util = np.where(candidate & (gain > 0), score, fallback)
+        util[~todo] = -np.inf
+        util[taken[:, None].repeat(n, axis=1)] = -np.inf
+        util = util.reshape(e, -1)
         best = util.argmax(axis=1)
         has = np.isfinite(util[env_idx, best])
         if not has.any():
