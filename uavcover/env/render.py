@@ -71,7 +71,11 @@ def save_png(env: CoverageEnv, path: str | Path, index: int = 0, title: str | No
     ax.set_xticks([])
     ax.set_yticks([])
     cov = float(env.coverage()[index])
-    ax.set_title(title or f"step {env.t}, coverage {cov:.0%}", fontsize=10)
+    if env.remaining[index] == 0:
+        default = f"covered in {int(env.completion_step[index])} steps"
+    else:
+        default = f"step {env.t}, coverage {cov:.0%}"
+    ax.set_title(title or default, fontsize=10)
     for i in range(env.n):
         c = AGENT_COLOURS[i % len(AGENT_COLOURS)] / 255.0
         ax.plot([], [], color=c, label=f"uav_{i} (k={env.sensor_k[i]})")
