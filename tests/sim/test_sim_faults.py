@@ -6,8 +6,7 @@ import math
 import random
 import struct
 
-from conftest import make_sim, square_items
-from sim_ground import Ground, M
+from sim_ground import Ground, M, make_sim, square_items
 
 from sim import FaultConfig
 

@@ -5,8 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from conftest import make_sim, square_items
-from sim_ground import Ground, M
+from sim_ground import Ground, M, make_sim, square_items
 
 from sim import WindConfig
 

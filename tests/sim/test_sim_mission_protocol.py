@@ -5,10 +5,9 @@ from __future__ import annotations
 import math
 import random
 
-from conftest import make_sim, square_items
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from sim_ground import Ground, M
+from sim_ground import Ground, M, make_sim, square_items
 
 FENCE, RALLY = 1, 2
 

@@ -4,8 +4,7 @@ replayed commands and uploads; without a key it accepts signed and unsigned alik
 from __future__ import annotations
 
 import pytest
-from conftest import make_sim, square_items
-from sim_ground import Ground, M
+from sim_ground import Ground, M, make_sim, square_items
 
 KEY = bytes(range(32))
 WRONG = bytes(reversed(range(32)))

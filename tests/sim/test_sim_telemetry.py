@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import math
 
-from conftest import make_sim
-from sim_ground import Ground, M
+from sim_ground import Ground, M, make_sim
 
 from sim.modes import Mode, custom_mode
 from sim.params import from_wire, to_wire
