@@ -22,7 +22,9 @@ Each step, for every environment of the batch at once:
    wind it also shies away from moves a gust could turn into a collision
    (`steer.add_wind_risk`): it knows the turbulence p, as a mission does.
 
-Teammate positions are the true current ones (the env does not expose delayed positions).
+Under communication delay d each agent runs the assignment on its own view: its own
+knowledge map, itself where it is, and its teammates where they were d steps ago (from the
+env's trail), and keeps the target it gives itself.
 """
 
 from __future__ import annotations
@@ -70,9 +72,34 @@ class FrontierPlanner:
         # this matters only for 1 x 1 sensors); unknown cells are assumed free
         near = _around_agents(env)
         traversable = ~(env.blocked_map()[:, None] & (known | ~area | near[:, None]))
-        self.targets = assign_targets(env, unseen, known, traversable, self.beta)
+        if env.config.comm_delay > 0:
+            self.targets = self._delayed_targets(env, unseen, known, traversable)
+        else:
+            self.targets = assign_targets(env, unseen, known, traversable, self.beta)
         idle = (self.targets == env.pos).all(axis=-1)
         return self.steer.step(env, self.targets, traversable, idle)
+
+    def _delayed_targets(
+        self, env: CoverageEnv, unseen: np.ndarray, known: np.ndarray, traversable: np.ndarray
+    ) -> np.ndarray:
+        """Under delay d each agent runs the team assignment on its own view and keeps its
+        own target: its map, itself where it is, teammates where they were d steps ago."""
+        t_seen = max(env.t - env.config.comm_delay, 0)
+        past = env.trail[:, t_seen].astype(np.int64)  # (E, n, 2)
+        past_live = env.trail_active[:, t_seen] & ~env.done[:, None]
+        live = env.active & ~env.done[:, None]
+        targets = env.pos.copy()
+        for i in range(env.n):
+            pos = past.copy()
+            pos[:, i] = env.pos[:, i]
+            alive = past_live.copy()
+            alive[:, i] = live[:, i]
+            view = slice(i, i + 1)
+            mine = assign_targets(
+                env, unseen[:, view], known[:, view], traversable[:, view], self.beta, pos, alive
+            )
+            targets[:, i] = mine[:, i]
+        return targets
 
 
 def assign_targets(
@@ -81,17 +108,21 @@ def assign_targets(
     known: np.ndarray,
     traversable: np.ndarray,
     beta: float | None,
+    pos: np.ndarray | None = None,
+    live: np.ndarray | None = None,
 ) -> np.ndarray:
     """Greedy coordinated targets (E, n, 2); an agent with nothing to do gets its own cell.
 
     beta: None scores gain / (V + 1); a number scores gain - beta * V.
+    pos, live: the team's positions (E, n, 2) and active agents (E, n) as the planner
+    knows them (default: the true ones).
 
     unseen, known, traversable: (E, n, H, W) bool, agent i's view of its environment, or
     (E, 1, H, W) when the whole team shares one view (no communication delay).
     """
     e, n, h, w = env.num_envs, env.n, env.h, env.w
     traversable = np.broadcast_to(traversable, (e, n, h, w))
-    pos = env.pos
+    pos = env.pos if pos is None else pos
     src = np.zeros((e, n, h, w), dtype=bool)
     src[np.arange(e)[:, None], np.arange(n)[None, :], pos[..., 0], pos[..., 1]] = True
     dist = bfs_distance(traversable.reshape(e * n, h, w), src.reshape(e * n, h, w))
@@ -114,7 +145,8 @@ def assign_targets(
         per_gain = 1.0
         fallback = (_CLAIMED + base_gain) - beta * dist
     fallback = np.where(candidate, fallback, -np.inf)
-    live = env.active & ~env.done[:, None]
+    if live is None:
+        live = env.active & ~env.done[:, None]
     targets = pos.copy()
     claimed = np.zeros((e, h, w), dtype=bool)
     taken = np.zeros((e, h, w), dtype=bool)
