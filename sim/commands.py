@@ -126,7 +126,7 @@ def _execute(v: Vehicle, msg: mavlink.MAVLink_message) -> int:
     if cmd == M.MAV_CMD_SET_MESSAGE_INTERVAL:
         if not (_finite(p1) and _finite(p2)):
             return DENIED
-        ok = v.streams.set_interval(int(p1), p2, v.stream_clock_s(int(p1)))
+        ok = v.streams.set_interval(int(p1), p2, v.sim_time_s)
         return ACCEPTED if ok else DENIED
     return UNSUPPORTED
 

@@ -1,8 +1,10 @@
 """Telemetry: the messages a PX4 vehicle streams, and the scheduler that paces them.
 
 Streams run on simulated time (10 Hz telemetry at 50x speedup is 500 messages per wall
-second), except HEARTBEAT, which paces on link time: it says the link is alive, and
-MAVSDK drops a system after 3 wall seconds without one.
+second). HEARTBEAT does too (so that a ground station sees arming and mode changes
+promptly at any speedup) but is also never further apart than its interval in link time:
+it says the link is alive, and MAVSDK drops a system after 3 wall seconds without one,
+whatever the speedup.
 """
 
 from __future__ import annotations
@@ -242,6 +244,7 @@ class StreamScheduler:
         self._defaults = dict(intervals_s)
         self._interval_s = dict(intervals_s)
         self._due_s = dict.fromkeys(intervals_s, 0.0)
+        self._heartbeat_link_due_s = 0.0
 
     def set_interval(self, msg_id: int, interval_us: float, now_s: float) -> bool:
         """SET_MESSAGE_INTERVAL semantics: -1 off, 0 default, else microseconds."""
@@ -268,12 +271,14 @@ class StreamScheduler:
     def due(self, sim_s: float, link_s: float) -> list[int]:
         """Message ids to send now; reschedules them."""
         out = []
+        hb = M.MAVLINK_MSG_ID_HEARTBEAT
         for msg_id, due_s in self._due_s.items():
-            now = link_s if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT else sim_s
-            if now >= due_s:
+            if sim_s >= due_s or (msg_id == hb and link_s >= self._heartbeat_link_due_s):
                 out.append(msg_id)
                 interval = self._interval_s[msg_id]
                 # keep the cadence, but never try to catch up on a backlog
                 nxt = due_s + interval
-                self._due_s[msg_id] = nxt if nxt > now else now + interval
+                self._due_s[msg_id] = nxt if nxt > sim_s else sim_s + interval
+                if msg_id == hb:
+                    self._heartbeat_link_due_s = link_s + interval
         return out

@@ -204,10 +204,6 @@ class Vehicle:
         if msg_id in BUILDERS:
             self.send(BUILDERS[msg_id](self))
 
-    def stream_clock_s(self, msg_id: int) -> float:
-        """The clock a stream paces on (link for HEARTBEAT, simulated otherwise)."""
-        return self.link_time_s if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT else self.sim_time_s
-
     # -- state changes -----------------------------------------------------------------
 
     def set_mode(self, mode: Mode, force_reactivate: bool = False) -> bool:

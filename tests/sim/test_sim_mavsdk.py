@@ -20,7 +20,7 @@ from mavsdk import ComponentType, Configuration, Mavsdk  # noqa: E402
 from mavsdk.plugins.action import Action  # noqa: E402
 from mavsdk.plugins.mission_raw import MissionItem, MissionRaw  # noqa: E402
 from mavsdk.plugins.param import Param  # noqa: E402
-from mavsdk.plugins.telemetry import Telemetry  # noqa: E402
+from mavsdk.plugins.telemetry import FlightMode, Telemetry  # noqa: E402
 
 
 def _free_udp_port() -> int:
@@ -108,7 +108,47 @@ def test_mavsdk_connects_uploads_flies_and_returns() -> None:
 
             act.return_to_launch()
             assert _until(lambda: not tel.armed(), 60.0)
-            assert not tel.in_air()
+            assert _until(lambda: not tel.in_air(), 5.0)
             assert math.hypot(v.body.east_m, v.body.north_m) < 0.5
+        finally:
+            sdk.destroy()
+
+
+@pytest.mark.timeout(90)
+def test_mavsdk_takeoff_goto_and_land() -> None:
+    port = _free_udp_port()
+    config = SimConfig(
+        speedup=20.0,
+        ports=PortPlan(
+            offboard_bind_base=0,
+            offboard_remote_base=port,
+            gcs_bind_base=None,
+            gcs_remote_port=None,
+        ),
+    )
+    with Simulator(config) as sim:
+        v = sim.vehicles[0]
+        sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+        try:
+            sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+            system = sdk.first_autopilot(10.0)
+            assert system is not None
+            tel, act = Telemetry(system), Action(system)
+            assert _until(lambda: tel.health().is_home_position_ok, 10.0)
+            act.set_takeoff_altitude(8.0)  # MIS_TAKEOFF_ALT
+            act.arm()
+            act.takeoff()  # PX4 style: NAV_TAKEOFF without an altitude
+            assert _until(lambda: tel.position().relative_altitude_m > 7.0, 20.0)
+            assert _until(lambda: tel.flight_mode() == FlightMode.HOLD, 5.0), tel.flight_mode()
+            lat, lon = (float(x) for x in v.frame.to_geo(40.0, 30.0))
+            act.goto_location(lat, lon, v.home_alt_amsl_m + 12.0, math.nan)  # DO_REPOSITION
+            assert _until(
+                lambda: math.hypot(v.body.east_m - 40.0, v.body.north_m - 30.0) < 1.0, 30.0
+            )
+            assert abs(tel.position().relative_altitude_m - 12.0) < 1.0
+            act.land()
+            assert _until(lambda: not tel.armed(), 40.0)
+            assert v.body.on_ground and _until(lambda: not tel.in_air(), 5.0)
+            assert math.hypot(v.body.east_m - 40.0, v.body.north_m - 30.0) < 1.0
         finally:
             sdk.destroy()
