@@ -38,3 +38,25 @@ def test_box_sum_counts_clipped_windows():
     m = np.ones((4, 5), dtype=bool)
     s = box_sum(m, 3)
     assert s[0, 0] == 4 and s[1, 1] == 9 and s[3, 4] == 4
+
+
+def test_wind_priced_distance_is_bfs_without_wind_and_dearer_along_walls():
+    from uavcover.planners.grid import risk_distance
+
+    rng = np.random.default_rng(3)
+    free = rng.random((4, 10, 12)) > 0.2
+    src = np.zeros_like(free)
+    src[:, 5, 6] = True
+    free[:, 5, 6] = True
+    steps = bfs_distance(free, src).astype(float)
+    steps[steps >= UNREACHED] = np.inf
+    assert np.array_equal(risk_distance(free, src, 0.0, 40.0), steps)
+    windy = risk_distance(free, src, 0.2, 40.0)
+    assert (windy[np.isfinite(steps)] >= steps[np.isfinite(steps)]).all()
+    # the goal sits in the north-east corner: stepping east along the north edge risks a
+    # gust off the map, so from its west neighbour the safe way (S, then NE) is cheaper
+    open_map = np.ones((1, 3, 6), dtype=bool)
+    goal = np.zeros_like(open_map)
+    goal[0, 0, 5] = True
+    d = risk_distance(open_map, goal, 0.2, 40.0)[0]
+    assert d[0, 4] == 2.0 and d[1, 4] == 1.0

@@ -19,7 +19,8 @@ Each step, for every environment of the batch at once:
    taken. Repeat until every active agent has a target. A frontier whose gain teammates
    have all claimed ranks below every unclaimed one, but still beats standing idle.
 5. *Re-plan every step*, so the team reacts to dropout, wind and stale knowledge. Under
-   wind it also shies away from moves a gust could turn into a collision
+   wind it prices every move by the chance that a gust turns it into a collision, both
+   on the way (`grid.risk_distance`) and for the next step, teammates included
    (`steer.add_wind_risk`): it knows the turbulence p, as a mission does.
 
 Under communication delay d each agent runs the assignment on its own view: its own

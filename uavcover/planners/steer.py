@@ -14,7 +14,7 @@ import numpy as np
 
 from uavcover.env.actions import DELTAS, IS_DIAGONAL, WIND_NEIGHBOURS
 from uavcover.env.core import CoverageEnv
-from uavcover.planners.grid import UNREACHED, bfs_distance
+from uavcover.planners.grid import UNREACHED, bfs_distance, risk_distance
 
 #: Cost of staying put, on top of the current distance: a detour of equal length beats
 #: waiting, a longer one does not.
@@ -22,7 +22,11 @@ STAY_PENALTY = 0.5
 
 
 def target_costs(
-    env: CoverageEnv, targets: np.ndarray, traversable: np.ndarray, fields: list | None = None
+    env: CoverageEnv,
+    targets: np.ndarray,
+    traversable: np.ndarray,
+    fields: list | None = None,
+    wind_weight: float | None = None,
 ) -> np.ndarray:
     """Steps to each agent's target after each action, (E, n, 9) float (inf: off the map).
 
@@ -30,6 +34,8 @@ def target_costs(
     traversable: (E, H, W) or (E, n, H, W) bool, where the planner believes it may move.
     fields:      if a list, the BFS fields (E, n, H, W) float (steps to agent i's target)
                  are appended to it, for `make_way`.
+    wind_weight: under wind, price each move by the chance a gust makes it illegal
+                 (`grid.risk_distance`) instead of plain steps.
     """
     e, n, h, w = env.num_envs, env.n, env.h, env.w
     free = np.broadcast_to(
@@ -39,8 +45,11 @@ def target_costs(
     t = targets.reshape(e * n, 2)
     src[np.arange(e * n), t[:, 0], t[:, 1]] = True
     pos = env.pos.reshape(e * n, 2)
-    dist = bfs_distance(free, src, stop_at=pos).astype(np.float64)
-    dist[dist >= UNREACHED] = np.inf
+    if wind_weight is not None and env.config.wind > 0:
+        dist = risk_distance(free, src, env.config.wind, wind_weight)
+    else:
+        dist = bfs_distance(free, src, stop_at=pos).astype(np.float64)
+        dist[dist >= UNREACHED] = np.inf
     if fields is not None:
         fields.append(dist.reshape(e, n, h, w))
     rows = pos[:, 0, None] + DELTAS[None, :, 0]  # (B, 9)
@@ -119,7 +128,8 @@ class Steerer:
     ) -> tuple[np.ndarray, np.ndarray]:
         """(cost (E, n, 9), BFS fields (E, n, H, W)) of `target_costs`."""
         fields: list = []
-        cost = target_costs(env, targets, traversable, fields)
+        weight = WIND_RISK_WEIGHT if self.wind_aware else None
+        cost = target_costs(env, targets, traversable, fields, weight)
         return cost, fields[0]
 
     def act(
@@ -128,7 +138,7 @@ class Steerer:
         """Actions (E, n) from costs; idle (E, n): agents with nothing left to do."""
         yielded = make_way(env, cost, idle, field)
         if self.wind_aware:
-            add_wind_risk(env, cost)
+            add_wind_risk(env, cost, WIND_RISK_WEIGHT)
         self.hold = np.maximum(self.hold - 1, 0)
         self.hold[yielded] = self.HOLD
         n = env.n
@@ -262,17 +272,18 @@ def make_way(
     return blocking
 
 
-#: Largest cost a gust risk adds to a move: a risky step towards the target still beats
-#: waiting (STAY_PENALTY), but a safe step of equal length, or a one-step detour, wins.
-WIND_RISK_CAP = 1.4
+#: Cost of a move per unit probability that a gust turns it into a collision (which ends
+#: the agent in the evaluation task). 40 was the best of 10..160 for frontier on the
+#: default task with wind 0.1, 0.2 and 0.4 (seeds 0..99).
+WIND_RISK_WEIGHT = 40.0
 
 
-def add_wind_risk(env: CoverageEnv, cost: np.ndarray) -> None:
+def add_wind_risk(env: CoverageEnv, cost: np.ndarray, weight: float = WIND_RISK_WEIGHT) -> None:
     """Make moves a gust could turn into a collision dearer (edits cost (E, n, 9)).
 
     With wind p a move becomes one of its two neighbouring directions with p / 2 each;
-    if that direction is a certain collision (`action_mask`) the agent would be lost in the
-    evaluation task. The added cost is 14 per unit of that probability, capped.
+    if that direction is a certain collision (`action_mask`: obstacles, corners and
+    teammates' cells) the agent would be lost. Adds weight times that probability.
     """
     p = env.config.wind
     if p <= 0:
@@ -284,4 +295,4 @@ def add_wind_risk(env: CoverageEnv, cost: np.ndarray) -> None:
         * (bad[..., WIND_NEIGHBOURS[:, 0]].astype(np.float64) + bad[..., WIND_NEIGHBOURS[:, 1]])
     )
     risk[..., 0] = 0.0
-    cost += np.minimum(14.0 * risk, WIND_RISK_CAP)
+    cost += weight * risk
