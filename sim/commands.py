@@ -97,8 +97,11 @@ def _execute(v: Vehicle, msg: mavlink.MAVLink_message) -> int:
         sub = int(msg.param3) if _finite(msg.param3) else 0
         return _set_px4_mode(v, int(p2) if _finite(p2) else 0, sub)
     if cmd == M.MAV_CMD_MISSION_START:
-        if _finite(p1) and 0 <= int(p1) < len(v.mission_items) and p1 > 0:
-            v.set_mission_current(int(p1))
+        first = int(p1) if _finite(p1) and 0 <= p1 < len(v.mission_items) else None
+        if first is None and v.mission_complete and v.mission_items:
+            first = 0  # a finished mission starts again from the top
+        if first is not None and (first > 0 or v.mission_complete):
+            v.set_mission_current(first)
         return ACCEPTED if v.set_mode(Mode.MISSION) else DENIED
     if cmd == M.MAV_CMD_DO_SET_MISSION_CURRENT:
         seq = int(p1) if _finite(p1) else -1
@@ -140,7 +143,13 @@ def _set_px4_mode(v: Vehicle, main: int, sub: int) -> int:
 
 
 def handle_set_mode(v: Vehicle, msg: mavlink.MAVLink_message) -> None:
-    """The legacy SET_MODE message (QGC uses it): PX4 custom_mode, no ACK."""
+    """The legacy SET_MODE message (QGC uses it): PX4 custom_mode.
+
+    PX4 turns it into a DO_SET_MODE command and ACKs that, so we do too.
+    """
     if not msg.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-        return
-    _set_px4_mode(v, (msg.custom_mode >> 16) & 0xFF, (msg.custom_mode >> 24) & 0xFF)
+        result = DENIED
+    else:
+        result = _set_px4_mode(v, (msg.custom_mode >> 16) & 0xFF, (msg.custom_mode >> 24) & 0xFF)
+    src = (msg.get_srcSystem(), msg.get_srcComponent())
+    v.send(v.encoder.command_ack_encode(M.MAV_CMD_DO_SET_MODE, result, 0, 0, src[0], src[1]))

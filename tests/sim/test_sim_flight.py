@@ -222,6 +222,11 @@ def test_mission_with_hold_time_speed_change_and_land_item(ground: Ground) -> No
     assert abs(v.body.north_m - 80.0) < 1.5
     ground.run_for(1.5)
     assert ground.latest["MISSION_CURRENT"].mission_state == M.MISSION_STATE_COMPLETE
+    # MISSION_START on a finished mission flies it again from the top
+    assert ground.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
+    assert ground.command(M.MAV_CMD_MISSION_START, 0, 0) == M.MAV_RESULT_ACCEPTED
+    assert not v.mission_complete and v.mission_seq == 0
+    assert ground.wait("MISSION_ITEM_REACHED", lambda m: m.seq == 0, timeout_s=60.0)
 
 
 @pytest.mark.parametrize("seed", [0, 7])

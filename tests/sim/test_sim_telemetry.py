@@ -169,6 +169,8 @@ def test_set_mode_message_and_mode_command_change_the_heartbeat(ground: Ground) 
     ground.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
     ground.run_for(3.0)
     ground.send(ground.mav.set_mode_encode(1, 1, custom_mode(Mode.LAND)))
+    ack = ground.wait("COMMAND_ACK", lambda m: m.command == M.MAV_CMD_DO_SET_MODE)
+    assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED
     hb = ground.wait("HEARTBEAT", lambda m: m.custom_mode == custom_mode(Mode.LAND))
     assert hb is not None and v.mode == Mode.LAND
     assert ground.set_mode(1, 0) == M.MAV_RESULT_DENIED  # manual: no RC in the simulator
