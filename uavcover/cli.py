@@ -291,7 +291,10 @@ def eval_(
 def sim_(
     vehicles: Annotated[int, typer.Option(help="Number of vehicles; vehicle i has sysid i+1.")] = 1,
     home: Annotated[
-        str | None, typer.Option(metavar="LAT,LON,ALT", help="Home of vehicle 1 (ALT AMSL, m).")
+        str | None, typer.Option(
+            metavar="LAT,LON,ALT",
+            help="Home of vehicle 1, ALT AMSL in m (default PX4 SITL's 47.397742,8.545594,488).",
+        )
     ] = None,
     spacing_m: Annotated[float, typer.Option(help="Vehicle i starts i*D m east of home.")] = 5.0,
     speedup: Annotated[float, typer.Option(help="Simulated seconds per wall second.")] = 1.0,
