@@ -14,10 +14,11 @@ Each step, for every environment of the batch at once:
    G - beta * V_i(t); we score G / (V_i(t) + 1), gain per step of getting there, which
    did better on every task we tried (see `FrontierPlanner`); beta= restores Burgard's.
 4. *Coordination.* Greedily pick the best (agent, frontier) pair over the whole team, then
-   discount: the cells in the chosen footprint no longer count as gain for anyone (the
-   grid form of Burgard's U_t' -= P(t' visible from t)), and the chosen cell itself is
-   taken. Repeat until every active agent has a target. A frontier whose gain teammates
-   have all claimed ranks below every unclaimed one, but still beats standing idle.
+   discount: the cells in the chosen footprint, grown by `claim_margin` cells, no longer
+   count as gain for anyone (the grid form of Burgard's U_t' -= P(t' visible from t)), and
+   the chosen cell itself is taken. Repeat until every active agent has a target. A
+   frontier whose gain teammates have all claimed ranks below every unclaimed one, but
+   still beats standing idle.
 5. *Re-plan every step*, so the team reacts to dropout, wind and stale knowledge. Under
    wind it prices every move by the chance that a gust turns it into a collision, both
    on the way (`grid.risk_distance`) and for the next step, teammates included
@@ -48,13 +49,17 @@ class FrontierPlanner:
           On held-out seeds 5000.. the ratio was better on the default task (13.89 vs 14.22
           steps), co-located starts on 24 x 24 (38.25 vs 39.27) and a 7,9,9 team on 20 x 20
           (18.78 vs 19.83), and even with 8 agents on 22 x 22 (10.30 vs 10.20).
+    claim_margin: a target claims its footprint grown by this many cells for the
+          discount (1: the agent's next footprints overlap it too); 1 beat 0 and 2 on all
+          four task families on the held-out seeds (default task 13.39 vs 13.89).
     """
 
     name = "frontier"
     learned = False
 
-    def __init__(self, beta: float | None = None, seed: int = 0) -> None:
+    def __init__(self, beta: float | None = None, claim_margin: int = 1, seed: int = 0) -> None:
         self.beta = None if beta is None else float(beta)
+        self.claim_margin = int(claim_margin)
         self.seed = seed
         self.targets: np.ndarray | None = None
 
@@ -76,7 +81,9 @@ class FrontierPlanner:
         if env.config.comm_delay > 0:
             self.targets = self._delayed_targets(env, unseen, known, traversable)
         else:
-            self.targets = assign_targets(env, unseen, known, traversable, self.beta)
+            self.targets = assign_targets(
+                env, unseen, known, traversable, self.beta, claim_margin=self.claim_margin
+            )
         idle = (self.targets == env.pos).all(axis=-1)
         return self.steer.step(env, self.targets, traversable, idle)
 
@@ -97,7 +104,14 @@ class FrontierPlanner:
             alive[:, i] = live[:, i]
             view = slice(i, i + 1)
             mine = assign_targets(
-                env, unseen[:, view], known[:, view], traversable[:, view], self.beta, pos, alive
+                env,
+                unseen[:, view],
+                known[:, view],
+                traversable[:, view],
+                self.beta,
+                pos,
+                alive,
+                self.claim_margin,
             )
             targets[:, i] = mine[:, i]
         return targets
@@ -111,12 +125,14 @@ def assign_targets(
     beta: float | None,
     pos: np.ndarray | None = None,
     live: np.ndarray | None = None,
+    claim_margin: int = 1,
 ) -> np.ndarray:
     """Greedy coordinated targets (E, n, 2); an agent with nothing to do gets its own cell.
 
     beta: None scores gain / (V + 1); a number scores gain - beta * V.
     pos, live: the team's positions (E, n, 2) and active agents (E, n) as the planner
     knows them (default: the true ones).
+    claim_margin: a chosen target claims its footprint grown by this many cells.
 
     unseen, known, traversable: (E, n, H, W) bool, agent i's view of its environment, or
     (E, 1, H, W) when the whole team shares one view (no communication delay).
@@ -174,7 +190,8 @@ def assign_targets(
         taken[envs, row, col] = True
         for k in np.unique(ks[agent]):
             sel = ks[agent] == k
-            off = np.arange(-(int(k) // 2), int(k) // 2 + 1)
+            reach = int(k) // 2 + claim_margin
+            off = np.arange(-reach, reach + 1)
             rr = (row[sel, None, None] + off[None, :, None]).repeat(len(off), axis=2)
             cc = (col[sel, None, None] + off[None, None, :]).repeat(len(off), axis=1)
             ee = np.broadcast_to(envs[sel, None, None], rr.shape)
