@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.env.reference import reference_obs
+from env_reference import reference_obs  # tests/env is on the path (pytest prepend mode)
 from uavcover.env import CoverageEnv, TaskConfig, obs_dim
 
 
