@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from env_reference import reference_obs  # tests/env is on the path (pytest prepend mode)
+
 from uavcover.env import CoverageEnv, TaskConfig, obs_dim
 
 
