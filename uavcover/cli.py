@@ -291,10 +291,11 @@ def eval_(
 def sim_(
     vehicles: Annotated[int, typer.Option(help="Number of vehicles; vehicle i has sysid i+1.")] = 1,
     home: Annotated[
-        str | None, typer.Option(
+        str | None,
+        typer.Option(
             metavar="LAT,LON,ALT",
             help="Home of vehicle 1, ALT AMSL in m (default PX4 SITL's 47.397742,8.545594,488).",
-        )
+        ),
     ] = None,
     spacing_m: Annotated[float, typer.Option(help="Vehicle i starts i*D m east of home.")] = 5.0,
     speedup: Annotated[float, typer.Option(help="Simulated seconds per wall second.")] = 1.0,
@@ -427,6 +428,59 @@ def train_(
         f"coverage {summary['final_eval_coverage']:.3f}"
     )
     typer.echo(f"checkpoint: {folder / 'policy.pt'}  curve: {folder / 'curve.png'}")
+
+
+@app.command("reproduce")
+def reproduce_(
+    table: Annotated[
+        list[int] | None, typer.Option(help="Table(s) 1-5 to regenerate (default: all).")
+    ] = None,
+    quick: Annotated[bool, typer.Option(help="A reduced run that finishes in minutes.")] = False,
+    algo: Annotated[str, typer.Option(help="EMAC variant of the EMAC rows.")] = "emac-ppo",
+    episodes: Annotated[int | None, typer.Option(help="Training episodes per policy.")] = None,
+    trials: Annotated[int | None, typer.Option(help="Evaluation trials per row.")] = None,
+    work: Annotated[str, typer.Option(help="Folder of trained policies and finished rows.")] = (
+        "logs/reproduce"
+    ),
+    report: Annotated[
+        str | None, typer.Option(help="Markdown report (default WORK/report.md).")
+    ] = None,
+) -> None:
+    """Regenerate the paper's tables beside the paper's numbers (resumable)."""
+    import dataclasses
+    import subprocess
+    from pathlib import Path
+
+    from uavcover.learn.reproduce import Budget, run_tables
+    from uavcover.learn.reproduce import report as make_report
+
+    tables = sorted(set(table or [1, 2, 3, 4, 5]))
+    if any(t not in (1, 2, 3, 4, 5) for t in tables):
+        _fail(f"--table: {tables} must be between 1 and 5")
+    budget = Budget.quick() if quick else Budget()
+    changes = {k: v for k, v in (("episodes", episodes), ("trials", trials)) if v is not None}
+    budget = dataclasses.replace(budget, **changes)
+    work_dir = Path(work)
+    try:
+        commit = (
+            subprocess.run(
+                ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False
+            ).stdout.strip()
+            or "unknown"
+        )
+    except OSError:
+        commit = "unknown"
+    try:
+        results = run_tables(tables, work_dir, budget, algo, on_row=typer.echo)
+    except InputError as err:
+        _fail(str(err))
+        return
+    text = make_report(results, budget, commit, algo)
+    out = Path(report) if report else work_dir / "report.md"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text)
+    typer.echo(text)
+    typer.echo(f"report: {out}")
 
 
 def main() -> None:

@@ -1,0 +1,307 @@
+"""`uavcover reproduce`: the paper's five tables with our task defaults, beside its numbers.
+
+Each row trains the policy it needs (or reuses one another row trained) and evaluates it
+with the paired-seed harness (`uavcover.planners.evaluate`, 100 trials). The work is
+resumable: trained policies (`WORK/policies/*.pt`) and finished rows (`WORK/rows/*.json`)
+are kept, so an interrupted run continues where it stopped and a finished table is not
+recomputed. The Markdown report puts our numbers beside the paper's, with the settings,
+the training time per row and notes where our trend differs from the paper's.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from uavcover.env.config import TaskConfig
+from uavcover.errors import ConfigError
+from uavcover.learn import runner
+
+SMALL, LARGE = 7, 9
+
+
+@dataclass(frozen=True)
+class Row:
+    """One row of a table: what to train (policy key) and how to evaluate."""
+
+    table: int
+    label: str
+    paper: float | None
+    planner: str  # a registry name: emac, iac, iql, nrl, frontier
+    policy: str | None = None  # key of the trained policy (None: classical planner)
+    eval_task: dict[str, Any] = field(default_factory=dict)
+    paper_coverage: float | None = None
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How hard to try: training episodes per policy, evaluation trials, timeouts."""
+
+    episodes: int = 15_000
+    envs: int = 64
+    trials: int = 100
+    time_limit_s: float | None = None
+    seed: int = 0
+
+    @staticmethod
+    def quick() -> Budget:
+        """A reduced run that finishes in a few minutes (tests, smoke checks)."""
+        return Budget(episodes=64, envs=32, trials=8, time_limit_s=20.0)
+
+
+def _steps(size: int) -> int:
+    """Timeout for a grid side: 100 at 16, growing with the area (the paper's 32 x 32 needs
+    147 steps)."""
+    return min(400, round(100 * (size / 16) ** 2))
+
+
+def policies(algo: str) -> dict[str, tuple[str, dict[str, Any]]]:
+    """Policy key -> (algorithm, task settings) for every policy the tables need."""
+    out: dict[str, tuple[str, dict[str, Any]]] = {
+        "t1-emac": (algo, {}),
+        "t1-emac-paper": ("emac", {}),
+        "t1-iac": ("iac", {}),
+        "t1-iql": ("iql", {}),
+    }
+    for n in (2, 4, 8):
+        out[f"t2-{n}"] = (algo, {"size": 22, "agents": n, "max_steps": _steps(22)})
+    for m in (20, 24, 28, 32):
+        out[f"t3-{m}"] = (algo, {"size": m, "max_steps": _steps(m)})
+    for name, team in TEAMS.items():
+        out[f"t5-{name}"] = (algo, {"size": 20, "sensors": team, "max_steps": _steps(20)})
+    return out
+
+
+TEAMS = {
+    "sss": (SMALL, SMALL, SMALL),
+    "ssl": (SMALL, SMALL, LARGE),
+    "sll": (SMALL, LARGE, LARGE),
+    "lll": (LARGE, LARGE, LARGE),
+}
+
+
+def rows() -> list[Row]:
+    """Every row of tables 1-5 (DESIGN.md's "The paper's results")."""
+    out = [
+        Row(1, "IQL", 40.86, "iql", "t1-iql", paper_coverage=0.99),
+        Row(1, "IAC", 18.43, "iac", "t1-iac", paper_coverage=1.00),
+        Row(1, "NRL", 19.80, "nrl", paper_coverage=1.00),
+        Row(1, "EMAC (paper algorithm)", 15.91, "emac", "t1-emac-paper", paper_coverage=1.00),
+        Row(1, "EMAC (shipped variant)", 15.91, "emac", "t1-emac", paper_coverage=1.00),
+        Row(1, "frontier (not in the paper)", None, "frontier"),
+    ]
+    for n, paper in zip((2, 4, 8), (60.95, 31.85, 16.20), strict=True):
+        out.append(
+            Row(
+                2,
+                f"{n} agents",
+                paper,
+                "emac",
+                f"t2-{n}",
+                {"size": 22, "agents": n, "max_steps": _steps(22)},
+            )
+        )
+    out.append(Row(3, "16 x 16", 15.91, "emac", "t1-emac"))
+    for m, paper in zip((20, 24, 28, 32), (30.44, 50.76, 82.85, 147.30), strict=True):
+        out.append(
+            Row(3, f"{m} x {m}", paper, "emac", f"t3-{m}", {"size": m, "max_steps": _steps(m)})
+        )
+    t4 = [
+        ("baseline", 15.91, {}),
+        ("dropout 1 agent", 24.50, {"drop_agents": 1}),
+        ("dropout 2 agents", 41.81, {"drop_agents": 2}),
+        ("delay 1 step", 17.06, {"comm_delay": 1}),
+        ("delay 2 steps", 19.40, {"comm_delay": 2}),
+        ("delay 4 steps", 19.08, {"comm_delay": 4}),
+        ("wind 10 %", 18.73, {"wind": 0.1}),
+        ("wind 20 %", 20.01, {"wind": 0.2}),
+        ("wind 40 %", 28.19, {"wind": 0.4}),
+        ("area 20 x 20", 36.42, {"size": 20, "max_steps": _steps(20)}),
+        ("area 24 x 24", 62.32, {"size": 24, "max_steps": _steps(24)}),
+        ("area 28 x 28", 132.25, {"size": 28, "max_steps": _steps(28)}),
+        ("area 32 x 32", 235.74, {"size": 32, "max_steps": _steps(32)}),
+    ]
+    out += [Row(4, label, paper, "emac", "t1-emac", task) for label, paper, task in t4]
+    for (name, team), paper in zip(TEAMS.items(), (32.72, 27.58, 24.28, 22.79), strict=True):
+        out.append(
+            Row(
+                5,
+                f"{name} ({', '.join(map(str, team))})",
+                paper,
+                "emac",
+                f"t5-{name}",
+                {"size": 20, "sensors": team, "max_steps": _steps(20)},
+            )
+        )
+    return out
+
+
+def run_tables(
+    tables: list[int],
+    work: Path,
+    budget: Budget,
+    algo: str = "emac-ppo",
+    on_row: Callable[[str], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Train what the rows of `tables` need and evaluate them; return the row results."""
+    import uavcover.learn  # noqa: F401  (registers the learned planners)
+    from uavcover.planners.evaluate import evaluate
+
+    if algo not in ("emac", "emac-ppo"):
+        raise ConfigError("algo", f"{algo!r} is not an EMAC variant", "use emac or emac-ppo")
+    specs = policies(algo)
+    (work / "rows").mkdir(parents=True, exist_ok=True)
+    (work / "policies").mkdir(parents=True, exist_ok=True)
+    results = []
+    for row in rows():
+        if row.table not in tables:
+            continue
+        key = f"t{row.table}-{_slug(row.label)}"
+        path = work / "rows" / f"{key}.json"
+        if path.is_file():  # resumable: a finished row is kept
+            results.append(json.loads(path.read_text()))
+            continue
+        if on_row:
+            on_row(f"table {row.table}: {row.label}")
+        train_s = None
+        options: dict[str, Any] = {}
+        if row.policy is not None:
+            pol_path, train_s = _ensure_policy(work, row.policy, specs[row.policy], budget)
+            options = {"policy": str(pol_path)}
+        task = TaskConfig(collision="deactivate", **row.eval_task)
+        result = evaluate(row.planner, task, budget.trials, seed=0, options=options)
+        s = result.summary
+        out = {
+            "table": row.table,
+            "label": row.label,
+            "paper": row.paper,
+            "paper_coverage": row.paper_coverage,
+            "planner": row.planner,
+            "policy": row.policy,
+            "algo": specs[row.policy][0] if row.policy else None,
+            "train_s": train_s,
+            "completion_time_mean": s["completion_time_mean"],
+            "completion_time_std": s["completion_time_std"],
+            "coverage_mean": s["coverage_mean"],
+            "completed_fraction": s["completed_fraction"],
+            "ratio_to_lb_mean": s["ratio_to_lb_mean"],
+            "trials": s["trials"],
+            "task": s["task"],
+        }
+        path.write_text(json.dumps(out, indent=2))
+        results.append(out)
+    return results
+
+
+def _ensure_policy(work: Path, key: str, spec: tuple[str, dict[str, Any]], budget: Budget):
+    """Train policy `key` unless WORK/policies/KEY.pt exists; return its path and train time."""
+    algo, task = spec
+    path = work / "policies" / f"{key}.pt"
+    info = work / "policies" / f"{key}.json"
+    if path.is_file() and info.is_file():
+        return path, json.loads(info.read_text())["wall_s"]
+    config = runner.make_config(
+        algo,
+        episodes=budget.episodes,
+        envs=budget.envs,
+        seed=budget.seed,
+        time_limit_s=budget.time_limit_s,
+        eval_every=max(100, budget.episodes // 20),
+        **task,
+    )
+    summary = runner.run(algo, config, work / "policies" / key, show_progress=False)
+    (work / "policies" / key / "policy.pt").replace(path)
+    info.write_text(json.dumps({"wall_s": summary["wall_s"], "episodes": summary["episodes"]}))
+    return path, summary["wall_s"]
+
+
+def _slug(label: str) -> str:
+    return "".join(c if c.isalnum() else "-" for c in label.lower()).strip("-")
+
+
+TITLES = {
+    1: "Table 1: comparison to baselines (16 x 16, 3 agents, 100 steps)",
+    2: "Table 2: agent scalability (22 x 22)",
+    3: "Table 3: environment scalability (3 agents)",
+    4: "Table 4: robustness (the table-1 EMAC policy, trained without factors)",
+    5: "Table 5: heterogeneous teams (20 x 20; small 7 x 7, large 9 x 9 sensors)",
+}
+
+
+def report(results: list[dict[str, Any]], budget: Budget, commit: str, algo: str) -> str:
+    """The Markdown report: our numbers beside the paper's, per table, with trend notes."""
+    lines = [
+        "# Reproducing the paper's tables",
+        "",
+        f"Made from commit `{commit}` with `uavcover reproduce` (EMAC rows: `{algo}`; the "
+        "table-1 row 'EMAC (paper algorithm)' is the paper's Monte-Carlo EMAC).",
+        f"Budget: {budget.episodes} training episodes per policy, {budget.envs} parallel "
+        f"environments, {budget.trials} paired evaluation trials (seeds 0..{budget.trials - 1}), "
+        f"training time limit {budget.time_limit_s or 'none'} s, seed {budget.seed}.",
+        "Task defaults: see `uavcover/env/config.py` (16 x 16, 3 agents, 7 x 7 sensors, 10 % "
+        "obstacles); evaluation collisions deactivate the agent. Completion time counts the "
+        "timeout when the area is not covered. Our sensors, obstacles and starts are guesses "
+        "at the paper's unstated setup, so absolute numbers differ; orderings and ratios are "
+        "what to compare.",
+        "",
+    ]
+    for table in sorted({r["table"] for r in results}):
+        rs = [r for r in results if r["table"] == table]
+        lines += [
+            f"## {TITLES[table]}",
+            "",
+            "| setting | paper (steps) | ours (steps, mean ± std) | coverage | completed "
+            "| T / LB | training (s) |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for r in rs:
+            paper = f"{r['paper']:.2f}" if r["paper"] is not None else "—"
+            train = f"{r['train_s']:.0f}" if r["train_s"] is not None else "—"
+            lines.append(
+                f"| {r['label']} | {paper} | {r['completion_time_mean']:.2f} ± "
+                f"{r['completion_time_std']:.2f} | {r['coverage_mean']:.3f} | "
+                f"{r['completed_fraction']:.2f} | {r['ratio_to_lb_mean']:.2f} | {train} |"
+            )
+        lines += [""] + [f"- {note}" for note in _trend_notes(table, rs)] + [""]
+    return "\n".join(lines)
+
+
+def _trend_notes(table: int, rs: list[dict[str, Any]]) -> list[str]:
+    """Where our trend agrees or differs with the paper's."""
+    by = {r["label"]: r["completion_time_mean"] for r in rs}
+    notes = []
+    if table == 1 and {"IQL", "IAC", "NRL", "EMAC (shipped variant)"} <= set(by):
+        e, iac, iql, nrl = by["EMAC (shipped variant)"], by["IAC"], by["IQL"], by["NRL"]
+        order = "holds" if e < iac < iql else "differs"
+        notes.append(
+            f"Paper ordering EMAC < IAC < IQL {order} (ours {e:.2f} / {iac:.2f} / {iql:.2f})."
+        )
+        notes.append(f"EMAC / NRL = {e / nrl:.2f} (paper 0.80).")
+        if "frontier (not in the paper)" in by:
+            f = by["frontier (not in the paper)"]
+            notes.append(f"EMAC / frontier = {e / f:.2f} (frontier is the stronger heuristic).")
+    ordered = [r["completion_time_mean"] for r in rs]
+    papers = [r["paper"] for r in rs]
+    if table in (2, 3, 5) and len(rs) > 1 and None not in papers:
+        ours_up = all(b >= a for a, b in itertools.pairwise(ordered))
+        ours_down = all(b <= a for a, b in itertools.pairwise(ordered))
+        paper_up = all(b >= a for a, b in itertools.pairwise(papers))
+        trend = "rises" if paper_up else "falls"
+        agrees = ours_up if paper_up else ours_down
+        notes.append(
+            f"The paper's completion time {trend} down the table; ours "
+            f"{'does too' if agrees else 'does not (see the numbers)'}."
+        )
+    if table == 4 and "baseline" in by:
+        base = by["baseline"]
+        worse = [label for label, v in by.items() if label != "baseline" and v < base - 1e-9]
+        notes.append(
+            "Every factor slows the team down, as in the paper."
+            if not worse
+            else f"Faster than the baseline under: {', '.join(worse)} (the paper has none)."
+        )
+    return notes
