@@ -1,0 +1,297 @@
+"""The mission protocol client: upload, download, verify, clear, set current.
+
+As the spec says (mavlink.io services/mission): MISSION_COUNT, then the vehicle pulls each
+item with MISSION_REQUEST_INT and ends with MISSION_ACK. The ground waits `ack_timeout_s`
+(1500 ms) for the first answer and `item_timeout_s` (250 ms) for each later one, and
+repeats what it last sent after each timeout, at most `retries` (5) times in a row before
+it cancels. Requests for an item already sent are answered again (the item was lost);
+a request for an earlier item after a later one is served too (the vehicle decides the
+order); a repeated final item draws the ACK again from a vehicle that lost it. Any error
+ACK ends the transfer with a `MissionTransferError` naming the MAV_MISSION_RESULT and the
+item it came after. An upload is checked by downloading it back (`verify`).
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from uavcover.errors import LinkError
+from uavcover.link.connection import Link
+from uavcover.link.mav import mavlink, mission_result_name
+from uavcover.mission.items import MissionItem
+
+M = mavlink
+MISSION = 0
+
+
+@dataclass(frozen=True)
+class Timeouts:
+    """The spec's mission protocol timing (QGC uses exactly these)."""
+
+    ack_timeout_s: float = 1.5
+    item_timeout_s: float = 0.25
+    retries: int = 5
+
+
+class MissionTransferError(LinkError):
+    """A mission transfer that failed: the vehicle's MAV_MISSION_RESULT (or a timeout)."""
+
+    def __init__(self, system_id: int, operation: str, result: str, seq: int | None, detail: str):
+        self.system_id, self.operation, self.result, self.seq = system_id, operation, result, seq
+        where = f" at item {seq}" if seq is not None else ""
+        super().__init__(
+            f"vehicle {system_id}: mission {operation} failed{where}: {result} ({detail})"
+        )
+
+
+def _mission_msg(sysid: int, kinds: tuple[str, ...], mission_type: int):
+    def pred(m: mavlink.MAVLink_message) -> bool:
+        return (
+            m.get_srcSystem() == sysid
+            and m.get_type() in kinds
+            and getattr(m, "mission_type", 0) == mission_type
+        )
+
+    return pred
+
+
+def upload(
+    link: Link,
+    sysid: int,
+    items: Sequence[MissionItem],
+    mission_type: int = MISSION,
+    timeouts: Timeouts = Timeouts(),
+) -> int:
+    """Upload `items` to vehicle `sysid`; returns the number of retransmissions it took."""
+    if not items:
+        clear(link, sysid, mission_type, timeouts)
+        return 0
+    count = len(items)
+    kinds = ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK")
+    resent = 0
+    with link.subscribe(_mission_msg(sysid, kinds, mission_type)) as sub:
+        last = link.mav.mission_count_encode(sysid, 1, count, mission_type)
+        link.send(last, sysid)
+        timeout, misses, highest, sent_seq = timeouts.ack_timeout_s, 0, -1, None
+        while True:
+            m = sub.get(timeout)
+            if m is None:
+                misses += 1
+                if misses > timeouts.retries:
+                    _cancel(link, sysid, mission_type)
+                    raise MissionTransferError(
+                        sysid,
+                        "upload",
+                        "TIMEOUT",
+                        sent_seq,
+                        f"no answer after {timeouts.retries} retries",
+                    )
+                link.send(last, sysid)
+                resent += 1
+                continue
+            misses = 0
+            if m.get_type() == "MISSION_ACK":
+                if m.type == M.MAV_MISSION_ACCEPTED and highest == count - 1:
+                    return resent
+                if m.type == M.MAV_MISSION_ACCEPTED:
+                    continue  # a stale ACK (an earlier upload's), not ours
+                raise MissionTransferError(
+                    sysid, "upload", mission_result_name(m.type), sent_seq, "refused by the vehicle"
+                )
+            seq = m.seq
+            if not 0 <= seq < count:
+                _cancel(link, sysid, mission_type)
+                raise MissionTransferError(
+                    sysid,
+                    "upload",
+                    "MAV_MISSION_INVALID_SEQUENCE",
+                    seq,
+                    f"vehicle asked for item {seq} of {count}",
+                )
+            if seq == sent_seq:
+                resent += 1  # the vehicle asks again: our item was lost
+            last = _item_msg(link, sysid, items[seq], seq, mission_type)
+            link.send(last, sysid)
+            sent_seq, highest = seq, max(highest, seq)
+            timeout = timeouts.item_timeout_s
+
+
+def _item_msg(link: Link, sysid: int, it: MissionItem, seq: int, mission_type: int):
+    return link.mav.mission_item_int_encode(
+        sysid,
+        1,
+        seq,
+        it.frame,
+        it.command,
+        int(seq == 0),
+        it.autocontinue,
+        it.param1,
+        it.param2,
+        it.param3,
+        it.param4,
+        it.x,
+        it.y,
+        it.z,
+        mission_type,
+    )
+
+
+def _cancel(link: Link, sysid: int, mission_type: int) -> None:
+    link.send(
+        link.mav.mission_ack_encode(sysid, 1, M.MAV_MISSION_OPERATION_CANCELLED, mission_type),
+        sysid,
+    )
+
+
+def download(
+    link: Link, sysid: int, mission_type: int = MISSION, timeouts: Timeouts = Timeouts()
+) -> list[MissionItem]:
+    """The vehicle's stored plan, item by item."""
+    with link.subscribe(_mission_msg(sysid, ("MISSION_COUNT", "MISSION_ACK"), mission_type)) as sub:
+        ask = link.mav.mission_request_list_encode(sysid, 1, mission_type)
+        count_msg = None
+        for _ in range(timeouts.retries + 1):
+            link.send(ask, sysid)
+            m = sub.get(timeouts.ack_timeout_s)
+            if m is None:
+                continue
+            if m.get_type() == "MISSION_ACK":
+                raise MissionTransferError(
+                    sysid, "download", mission_result_name(m.type), None, "refused by the vehicle"
+                )
+            count_msg = m
+            break
+        if count_msg is None:
+            raise MissionTransferError(sysid, "download", "TIMEOUT", None, "no MISSION_COUNT")
+    count = count_msg.count
+    out: list[MissionItem] = []
+    kinds = ("MISSION_ITEM_INT", "MISSION_ACK")
+    with link.subscribe(_mission_msg(sysid, kinds, mission_type)) as sub:
+        for seq in range(count):
+            ask = link.mav.mission_request_int_encode(sysid, 1, seq, mission_type)
+            got = None
+            for _ in range(timeouts.retries + 1):
+                link.send(ask, sysid)
+                while True:
+                    m = sub.get(timeouts.item_timeout_s)
+                    if m is None or m.get_type() == "MISSION_ACK" or m.seq == seq:
+                        break
+                if m is None:
+                    continue
+                if m.get_type() == "MISSION_ACK":
+                    raise MissionTransferError(
+                        sysid,
+                        "download",
+                        mission_result_name(m.type),
+                        seq,
+                        "refused by the vehicle",
+                    )
+                got = m
+                break
+            if got is None:
+                raise MissionTransferError(
+                    sysid, "download", "TIMEOUT", seq, f"no answer after {timeouts.retries} retries"
+                )
+            out.append(
+                MissionItem(
+                    got.seq,
+                    got.frame,
+                    got.command,
+                    got.current,
+                    got.autocontinue,
+                    got.param1,
+                    got.param2,
+                    got.param3,
+                    got.param4,
+                    got.x,
+                    got.y,
+                    got.z,
+                )
+            )
+    link.send(link.mav.mission_ack_encode(sysid, 1, M.MAV_MISSION_ACCEPTED, mission_type), sysid)
+    return out
+
+
+def _f32(v: float) -> float:
+    return struct.unpack("<f", struct.pack("<f", v))[0]
+
+
+def _same(a: float, b: float) -> bool:
+    if math.isnan(a) or math.isnan(b):
+        return math.isnan(a) and math.isnan(b)
+    return _f32(a) == _f32(b)
+
+
+def differences(sent: Sequence[MissionItem], stored: Sequence[MissionItem]) -> list[str]:
+    """What differs between two missions, item by item ([] when equal)."""
+    if len(sent) != len(stored):
+        return [f"{len(stored)} items stored, {len(sent)} sent"]
+    out = []
+    for a, b in zip(sent, stored, strict=True):
+        for name in ("frame", "command", "autocontinue", "x", "y"):
+            if getattr(a, name) != getattr(b, name):
+                out.append(
+                    f"item {a.seq} {name}: sent {getattr(a, name)}, stored {getattr(b, name)}"
+                )
+        for name in ("param1", "param2", "param3", "param4", "z"):
+            if not _same(getattr(a, name), getattr(b, name)):
+                out.append(
+                    f"item {a.seq} {name}: sent {getattr(a, name)}, stored {getattr(b, name)}"
+                )
+    return out
+
+
+def verify(
+    link: Link, sysid: int, items: Sequence[MissionItem], timeouts: Timeouts = Timeouts()
+) -> None:
+    """Download the mission back and compare it item by item; MissionTransferError if not equal."""
+    diffs = differences(items, download(link, sysid, MISSION, timeouts))
+    if diffs:
+        raise MissionTransferError(sysid, "verify", "MISMATCH", None, "; ".join(diffs[:3]))
+
+
+def upload_verified(
+    link: Link, sysid: int, items: Sequence[MissionItem], timeouts: Timeouts = Timeouts()
+) -> int:
+    """Upload, then verify; retransmissions it took."""
+    resent = upload(link, sysid, items, MISSION, timeouts)
+    verify(link, sysid, items, timeouts)
+    return resent
+
+
+def clear(
+    link: Link, sysid: int, mission_type: int = MISSION, timeouts: Timeouts = Timeouts()
+) -> None:
+    """MISSION_CLEAR_ALL, retried until the vehicle ACKs."""
+    with link.subscribe(_mission_msg(sysid, ("MISSION_ACK",), mission_type)) as sub:
+        msg = link.mav.mission_clear_all_encode(sysid, 1, mission_type)
+        for _ in range(timeouts.retries + 1):
+            link.send(msg, sysid)
+            m = sub.get(timeouts.ack_timeout_s)
+            if m is None:
+                continue
+            if m.type == M.MAV_MISSION_ACCEPTED:
+                return
+            raise MissionTransferError(
+                sysid, "clear", mission_result_name(m.type), None, "refused by the vehicle"
+            )
+    raise MissionTransferError(sysid, "clear", "TIMEOUT", None, "no MISSION_ACK")
+
+
+def set_current(link: Link, sysid: int, seq: int, timeouts: Timeouts = Timeouts()) -> None:
+    """Make item `seq` current (MAV_CMD_DO_SET_MISSION_CURRENT; waits for MISSION_CURRENT)."""
+    from uavcover.link.commands import CommandError, command
+
+    def current(m: mavlink.MAVLink_message) -> bool:
+        return m.get_srcSystem() == sysid and m.get_type() == "MISSION_CURRENT" and m.seq == seq
+
+    with link.subscribe(current) as sub:
+        try:
+            command(link, sysid, M.MAV_CMD_DO_SET_MISSION_CURRENT, float(seq), 0.0)
+        except CommandError as err:
+            raise MissionTransferError(sysid, "set current", err.result, seq, str(err)) from None
+        if sub.get(timeouts.ack_timeout_s * (timeouts.retries + 1)) is None:
+            raise MissionTransferError(sysid, "set current", "TIMEOUT", seq, "no MISSION_CURRENT")
