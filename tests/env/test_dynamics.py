@@ -180,11 +180,13 @@ def test_episode_ends_on_full_coverage_with_the_terminal_reward() -> None:
     assert env.coverage()[0] == pytest.approx(9 / 18)
     out = env.step(np.array([[E]]))
     assert not out.done[0]
-    assert out.rewards[0, 0] == pytest.approx(cfg.rewards.progress * 3 / 18 + cfg.rewards.discovery)
-    env.step(np.array([[E]]))
+    # progress: 3 of the 9 unseen cells
+    assert out.rewards[0, 0] == pytest.approx(cfg.rewards.progress * 3 / 9 + cfg.rewards.discovery)
+    out = env.step(np.array([[E]]))
+    assert out.rewards[0, 0] == pytest.approx(cfg.rewards.progress * 3 / 6 + cfg.rewards.discovery)
     out = env.step(np.array([[E]]))
     assert out.done[0] and env.completion_step[0] == 3 and env.coverage()[0] == 1.0
-    want = cfg.rewards.progress * 3 / 18 + cfg.rewards.discovery + cfg.rewards.terminal
+    want = cfg.rewards.progress * 3 / 3 + cfg.rewards.discovery + cfg.rewards.terminal
     assert out.rewards[0, 0] == pytest.approx(want)
     frozen = env.pos.copy()
     out = env.step(np.array([[W_]]))  # a finished episode stays frozen

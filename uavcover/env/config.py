@@ -26,8 +26,9 @@ class RewardWeights:
     """Weights of the five reward terms (paper, "Agent Information"). Each is per agent per step.
 
     terminal:  team reward given to every agent at the step the area becomes fully covered.
-    progress:  team reward times (cells newly covered this step) / (cells that need coverage);
-               summed over an episode it is the coverage gained, so it cannot be farmed.
+    progress:  team reward times the fraction of the still-unseen cells uncovered this step
+               (newly covered / unseen before the step), the paper's wording; each cell
+               pays once, and the last cells of an area pay as much as the first.
     discovery: individual reward when the agent's own sensor saw at least one unseen cell.
     revisit:   individual penalty (subtracted) when the agent saw no unseen cell this step.
     collision: individual penalty (subtracted) when the agent's move was a collision.

@@ -240,7 +240,9 @@ class CoverageEnv:
 
         before = self.remaining.copy()
         self._sense(self.active & live_env[:, None], reward=True)
-        team_gain = (before - self.remaining) / np.maximum(self.needed_total, 1)
+        # The paper's "fraction of unseen cells uncovered during a time step": relative to
+        # what was still unseen, so the last cells of an area are worth as much as the first.
+        team_gain = (before - self.remaining) / np.maximum(before, 1)
         finished = live_env & (self.remaining == 0)
         self.rewards += (cfg.rewards.progress * team_gain)[:, None] * acting
         self.rewards += cfg.rewards.terminal * finished[:, None] * acting

@@ -21,11 +21,15 @@ from uavcover.env.config import TaskConfig
 from uavcover.env.core import CoverageEnv
 from uavcover.env.rollout import run_episodes
 from uavcover.errors import ConfigError
+from uavcover.learn.shield import shielded_actions
 
 CHECKPOINT_FORMAT = "uavcover.policy.v1"
 
-#: act(obs {k: (E, n_k, L)}, mask (E, n, 9) bool, greedy) -> actions (E, n), log-probs (E, n)
-ActFn = Callable[[dict[int, torch.Tensor], torch.Tensor, bool], tuple[torch.Tensor, torch.Tensor]]
+#: act(obs {k: (E, n_k, L)}, mask (E, n, 9) bool, greedy) -> actions (E, n), their
+#: log-probabilities (E, n), and the masked action scores (E, n, 9) (logits or Q-values)
+ActFn = Callable[
+    [dict[int, torch.Tensor], torch.Tensor, bool], tuple[torch.Tensor, torch.Tensor, torch.Tensor]
+]
 
 
 @dataclass
@@ -94,7 +98,7 @@ class Rollout:
             self.pos_flat[t] = env.pos[..., 0] * env.w + env.pos[..., 1]
             with torch.no_grad():
                 obs_t = {k: torch.from_numpy(v) for k, v in out.obs.items()}
-                a, logp = act(obs_t, torch.from_numpy(mask), False)
+                a, logp, _ = act(obs_t, torch.from_numpy(mask), False)
             a_np = a.numpy()
             self.actions[t] = a_np
             self.logp[t] = logp.numpy()
@@ -134,15 +138,16 @@ def greedy_evaluation(
     act: ActFn, task: TaskConfig, episodes: int, seed: int
 ) -> tuple[float, float]:
     """Mean completion time and coverage of `episodes` greedy episodes under the paper's
-    evaluation rule (collisions deactivate), seeds seed..seed+episodes-1."""
+    evaluation rule (collisions deactivate), seeds seed..seed+episodes-1, with the
+    conflict shield the learned planner acts with (`shield.py`)."""
     eval_task = task.with_(collision="deactivate")
     env = CoverageEnv(eval_task, episodes)
 
     def policy(e: CoverageEnv) -> np.ndarray:
         obs = {g.k: torch.from_numpy(e.obs[g.k]) for g in e.groups}
         with torch.no_grad():
-            a, _ = act(obs, torch.from_numpy(e.action_mask()), True)
-        return a.numpy()
+            _, _, scores = act(obs, torch.from_numpy(e.action_mask()), True)
+        return shielded_actions(e, scores)
 
     ep = run_episodes(env, policy, seeds=seed)
     return float(ep.completion_time.mean()), float(ep.coverage.mean())

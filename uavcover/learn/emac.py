@@ -195,7 +195,7 @@ def make_act(
         else:
             flat = logp_all.exp().reshape(-1, logits.shape[-1])
             a = torch.multinomial(flat, 1, generator=gen).reshape(logits.shape[:-1])
-        return a, logp_all.gather(-1, a[..., None]).squeeze(-1)
+        return a, logp_all.gather(-1, a[..., None]).squeeze(-1), logits
 
     return act
 

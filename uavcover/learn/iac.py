@@ -114,7 +114,7 @@ def make_act(nets: PerAgentActorCritic, slots: list[tuple[int, int]], gen: torch
             a = torch.multinomial(logp_all.exp().reshape(-1, 9), 1, generator=gen).reshape(
                 logits.shape[:-1]
             )
-        return a, logp_all.gather(-1, a[..., None]).squeeze(-1)
+        return a, logp_all.gather(-1, a[..., None]).squeeze(-1), logits
 
     return act
 

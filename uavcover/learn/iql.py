@@ -143,7 +143,7 @@ def make_act(nets: PerAgentQ, slots, gen: torch.Generator, epsilon: list[float])
             rand = torch.multinomial(mask.reshape(-1, 9).float(), 1, generator=gen).reshape(a.shape)
             explore = torch.rand(a.shape, generator=gen) < epsilon[0]
             a = torch.where(explore, rand, a)
-        return a, torch.zeros(a.shape)
+        return a, torch.zeros(a.shape), q
 
     return act
 

@@ -2,11 +2,12 @@
 
 `LearnedPlanner(policy="builtin:emac-16")` loads a checkpoint (a path, or `builtin:NAME`
 for the policies shipped as package data) and acts greedily (argmax over valid actions)
-unless `sample=True`. EMAC's observation does not depend on the grid or the team size, so
-one EMAC policy plans any area and team; a sensor size the checkpoint has no embedding for
-is served by the nearest trained size, its terrain window centre-cropped or zero-padded
-(near and far fields are identical for every k). IAC and IQL checkpoints have one network
-per agent and serve only teams of the size they were trained with.
+unless `sample=True`, through the conflict shield (`shield.py`) unless `shield=False`.
+EMAC's observation does not depend on the grid or the team size, so one EMAC policy plans
+any area and team; a sensor size the checkpoint has no embedding for is served by the
+nearest trained size, its terrain window centre-cropped or zero-padded (near and far
+fields are identical for every k). IAC and IQL checkpoints have one network per agent and
+serve only teams of the size they were trained with.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from uavcover.env.observe import obs_dim
 from uavcover.errors import ConfigError
 from uavcover.learn.common import load_checkpoint
 from uavcover.learn.networks import NEG_INF, EmacActor, PerAgentActorCritic, PerAgentQ
+from uavcover.learn.shield import shielded_actions
 
 BUILTIN_PREFIX = "builtin:"
 
@@ -86,10 +88,12 @@ class LearnedPlanner:
         sample: bool = False,
         seed: int = 0,
         name: str = "emac",
+        shield: bool = True,
     ) -> None:
         self.name = name
         self.policy = LoadedPolicy(policy)
         self.sample = sample
+        self.shield = shield
         self.gen = torch.Generator().manual_seed(seed)
         self._plan: list[tuple[int, int, np.ndarray]] = []
 
@@ -120,12 +124,14 @@ class LearnedPlanner:
         with torch.no_grad():
             logits = self._logits(env)
         logits = torch.where(mask, logits, torch.full_like(logits, NEG_INF))
-        if self.sample and self.policy.algo != "iql":
-            probs = torch.softmax(logits, -1).reshape(-1, logits.shape[-1])
-            return (
-                torch.multinomial(probs, 1, generator=self.gen).reshape(logits.shape[:-1]).numpy()
-            )
-        return logits.argmax(-1).numpy()
+        sample = self.sample and self.policy.algo != "iql"
+        if not self.shield:
+            if sample:
+                probs = torch.softmax(logits, -1).reshape(-1, logits.shape[-1])
+                picks = torch.multinomial(probs, 1, generator=self.gen)
+                return picks.reshape(logits.shape[:-1]).numpy()
+            return logits.argmax(-1).numpy()
+        return shielded_actions(env, logits, sample=sample, generator=self.gen)
 
     def _logits(self, env: CoverageEnv) -> torch.Tensor:
         e, n = env.num_envs, env.n
