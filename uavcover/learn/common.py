@@ -89,7 +89,7 @@ class Rollout:
         while not env.done.all():
             t = steps
             live = env.active & ~env.done[:, None]
-            mask = env.action_mask()
+            mask = moves_first(env.action_mask())
             for k, arr in out.obs.items():
                 self.obs[k][t] = arr
             self.mask[t] = mask
@@ -124,6 +124,17 @@ class Rollout:
         )
 
 
+def moves_first(mask: np.ndarray) -> np.ndarray:
+    """The learned policies' action mask (..., 9): stay only when no move is valid.
+
+    Staying never uncovers a cell, and a greedy policy that picks it once sees the same
+    observation again and stays for ever; the shield may still fall back to stay.
+    """
+    out = mask.copy()
+    out[..., 0] = ~mask[..., 1:].any(axis=-1)
+    return out
+
+
 def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
     """Monte-Carlo returns R_t = sum_k gamma^k r_{t+k} over axis 0 of rewards (T, ...)."""
     out = np.zeros_like(rewards)
@@ -146,7 +157,7 @@ def greedy_evaluation(
     def policy(e: CoverageEnv) -> np.ndarray:
         obs = {g.k: torch.from_numpy(e.obs[g.k]) for g in e.groups}
         with torch.no_grad():
-            _, _, scores = act(obs, torch.from_numpy(e.action_mask()), True)
+            _, _, scores = act(obs, torch.from_numpy(moves_first(e.action_mask())), True)
         return shielded_actions(e, scores)
 
     ep = run_episodes(env, policy, seeds=seed)

@@ -22,7 +22,7 @@ import torch
 from uavcover.env.core import CoverageEnv
 from uavcover.env.observe import obs_dim
 from uavcover.errors import ConfigError
-from uavcover.learn.common import load_checkpoint
+from uavcover.learn.common import load_checkpoint, moves_first
 from uavcover.learn.networks import NEG_INF, EmacActor, PerAgentActorCritic, PerAgentQ
 from uavcover.learn.shield import shielded_actions
 
@@ -120,7 +120,7 @@ class LearnedPlanner:
         ]
 
     def __call__(self, env: CoverageEnv) -> np.ndarray:
-        mask = torch.from_numpy(env.action_mask())
+        mask = torch.from_numpy(moves_first(env.action_mask()))
         with torch.no_grad():
             logits = self._logits(env)
         logits = torch.where(mask, logits, torch.full_like(logits, NEG_INF))
