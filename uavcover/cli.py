@@ -483,6 +483,168 @@ def reproduce_(
     typer.echo(f"report: {out}")
 
 
+# -- fly (issue 7) ------------------------------------------------------------------------------
+def _kill_faults(texts: list[str], team_ids: list[str]) -> dict[int, float]:
+    """['VEHICLE@SECONDS'] (team id or system id) -> {vehicle index: simulated time}."""
+    out: dict[int, float] = {}
+    for text in texts:
+        who, sep, at = text.partition("@")
+        index = team_ids.index(who) if who in team_ids else None
+        if index is None and who.isdigit() and 1 <= int(who) <= len(team_ids):
+            index = int(who) - 1
+        try:
+            t_s = float(at)
+        except ValueError:
+            t_s = -1.0
+        if not sep or index is None or not t_s >= 0:
+            _fail(
+                f"--kill: {text!r} is not VEHICLE@SECONDS with VEHICLE one of "
+                f"{', '.join(team_ids)} (or 1..{len(team_ids)}) and SECONDS >= 0"
+            )
+        out[index] = t_s
+    return out
+
+
+@app.command("fly")
+def fly(
+    mission_file: Annotated[str, typer.Argument(metavar="MISSION.yaml", help="The mission file.")],
+    connect: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--connect",
+            metavar="URL",
+            help="A vehicle's MAVLink URL (repeat), e.g. udpin:0.0.0.0:14550.",
+        ),
+    ] = None,
+    sim: Annotated[bool, typer.Option("--sim", help="Fly on the built-in simulator.")] = False,
+    mode: Annotated[
+        str, typer.Option(help="static (upload plans) or reactive (policy in the loop).")
+    ] = ("static"),
+    planner: Annotated[
+        str | None, typer.Option(help="Planner flown (static) or deciding (reactive).")
+    ] = None,
+    speedup: Annotated[
+        float, typer.Option(help="--sim: simulated seconds per wall second.")
+    ] = 10.0,
+    kill: Annotated[
+        list[str] | None,
+        typer.Option(metavar="VEHICLE@SECONDS", help="--sim: that vehicle dies then (repeat)."),
+    ] = None,
+    out: Annotated[
+        str | None, typer.Option(help="Output directory (default logs/<name>-fly-<timestamp>/).")
+    ] = None,
+    time_limit: Annotated[float, typer.Option(help="Flight seconds before the run ends.")] = 3600.0,
+    loss_timeout: Annotated[
+        float, typer.Option(help="Seconds without a heartbeat before a vehicle is lost.")
+    ] = 3.0,
+    signing_key_file: Annotated[
+        str | None,
+        typer.Option(help="Signing key file (else $UAVCOVER_SIGNING_KEY; 64 hex digits)."),
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Upload and fly the mission over MAVLink (or on the simulator), react, record to MCAP."""
+    import contextlib
+    import math
+    import os
+    import time
+    from pathlib import Path
+
+    from uavcover.errors import LinkError
+    from uavcover.link.fly import FlyOptions, fly
+    from uavcover.link.signing import KEY_ENV, parse_key, read_key_file
+    from uavcover.mission import load_mission
+
+    if mode not in ("static", "reactive"):
+        _fail(f"--mode: {mode!r} is not static or reactive")
+    if sim == bool(connect):
+        _fail("give --sim or --connect URL (one per vehicle), not both and not neither")
+    if kill and not sim:
+        _fail("--kill: faults are injected by the simulator; use it with --sim")
+    if not (math.isfinite(speedup) and 0 < speedup <= 200):
+        _fail(f"--speedup: {speedup} is not in (0, 200]")
+    if not (math.isfinite(time_limit) and time_limit > 0):
+        _fail(f"--time-limit: {time_limit} must be a positive number of seconds")
+    if not (math.isfinite(loss_timeout) and loss_timeout > 0):
+        _fail(f"--loss-timeout: {loss_timeout} must be a positive number of seconds")
+    try:
+        mission = load_mission(mission_file)
+        key = None
+        if signing_key_file:
+            key = read_key_file(signing_key_file)
+        elif os.environ.get(KEY_ENV):
+            key = parse_key(os.environ[KEY_ENV], KEY_ENV)
+        faults = _kill_faults(kill or [], [v.id for v in mission.team])
+        if out is None:
+            stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
+            out_dir = Path(mission.output or "logs") / f"{mission.name}-fly-{stamp}"
+        else:
+            out_dir = Path(out)
+        if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
+            _fail(f"--out: {out_dir} exists and is not empty; choose another")
+    except InputError as err:
+        _fail(str(err))
+        return
+    options = FlyOptions(
+        mode=mode,
+        planner=planner,
+        time_limit_s=time_limit,
+        loss_timeout_s=loss_timeout,
+        signing_key=key,
+        land_timeout_s=max(60.0, 3600.0 / speedup) if sim else 600.0,
+    )
+    meta = {"sim": str(sim), "speedup": f"{speedup:g}" if sim else "", "argv": " ".join(sys.argv)}
+    with contextlib.ExitStack() as stack:
+        urls = list(connect or [])
+        if sim:
+            from sim import FaultConfig, PortPlan, SimConfig, Simulator, WindConfig
+
+            config = SimConfig(
+                vehicles=len(mission.team),
+                home_lat_deg=mission.home[0],
+                home_lon_deg=mission.home[1],
+                speedup=speedup,
+                wind=WindConfig(
+                    mission.wind_speed_m_s, mission.wind_from_deg, min(mission.turbulence, 2.0)
+                ),
+                faults=FaultConfig(kill_at_s=faults),
+                signing_key=key,
+                ports=PortPlan.ephemeral(),
+            )
+            simulator = stack.enter_context(Simulator(config))
+            urls = [e.url for e in simulator.endpoints]
+        display = None
+        if not as_json and sys.stdout.isatty():
+            from uavcover.link.display import LiveDisplay
+
+            display = stack.enter_context(LiveDisplay(mission.name))
+        try:
+            result = fly(mission, urls, out_dir, options, meta, display.update if display else None)
+        except InputError as err:
+            _fail(str(err))
+            return
+        except LinkError as err:
+            typer.echo(f"error: {err}", err=True)
+            raise typer.Exit(code=1) from None
+    if as_json:
+        typer.echo(json.dumps({"log": str(result.log_path), **result.outcome()}))
+    else:
+        o = result.outcome()
+        done = (
+            f"full coverage after {o['completion_s']:.1f} s" if o["completed"] else "not complete"
+        )
+        typer.echo(
+            f"{mission.name}: {mode} flight ({result.planner}) ended: {o['end_reason']}; "
+            f"coverage {o['covered_fraction']:.3f}, {done}; flight {o['flight_s']:.1f} s; "
+            f"{len(o['losses'])} lost, {o['replans']} re-plans"
+        )
+        for loss in o["losses"]:
+            typer.echo(f"  lost {loss}")
+        typer.echo(f"log: {result.log_path}")
+    if result.interrupted:
+        raise typer.Exit(code=130)
+
+
 def main() -> None:
     """Console-script entry point."""
     try:

@@ -133,9 +133,21 @@ COVERAGE_STATS = _obj(
     },
 )
 
+MAVLINK_FRAME = _obj(
+    "uavcover.MavlinkFrame",
+    "One raw MAVLink frame as sent or received by the ground (signature included)",
+    {
+        "timestamp": _TIME,
+        "direction": {"type": "string", "enum": ["rx", "tx"]},
+        "system_id": {"type": "integer", "minimum": 0, "description": "the vehicle (0: all)"},
+        "link": {"type": "string", "description": "the connection URL"},
+        "data": {"type": "string", "contentEncoding": "base64"},
+    },
+)
+
 #: Schema name -> schema, for the writer.
 SCHEMAS: dict[str, dict[str, Any]] = {
-    s["title"]: s for s in (GEOJSON, LOCATION_FIX, GRID, LOG, COVERAGE_STATS)
+    s["title"]: s for s in (GEOJSON, LOCATION_FIX, GRID, LOG, COVERAGE_STATS, MAVLINK_FRAME)
 }
 
 LOG_LEVEL = {"debug": 1, "info": 2, "warning": 3, "error": 4, "fatal": 5}

@@ -1,0 +1,150 @@
+"""The MCAP log of a flight (same schemas as plan logs), written while it flies.
+
+Topics:
+    /mission/geojson        foxglove.GeoJSON       area, no-fly zones, the flown plans (again
+                                                   after every re-plan)
+    /fly/<vehicle>/fix      foxglove.LocationFix   every reported position (altitude above home)
+    /fly/coverage           foxglove.Grid          coverage from telemetry, every second
+    /fly/stats              uavcover.CoverageStats planner "flight", step = flight seconds
+    /log                    foxglove.Log           uploads, arming, modes, losses, re-plans
+    /mavlink/raw            uavcover.MavlinkFrame  every MAVLink frame, both directions
+
+Log times are the ground's wall clock. The writer flushes every second (crash-safe up to
+the last second); writes from the link threads are serialized.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavcover.link.coverage import CoverageTracker
+from uavcover.mission.exports import geojson_collection
+from uavcover.mission.items import VehicleMission
+from uavcover.mission.load import Mission
+from uavcover.mission.site import Site
+from uavcover.record import LogWriter, stamp
+from uavcover.record.schemas import LOG_LEVEL
+
+_COV = [0.0] * 9
+
+
+class FlightLog:
+    """Records one flight; see the module docstring."""
+
+    def __init__(self, path: Path, mission: Mission, site: Site, meta: dict[str, str]) -> None:
+        self.mission, self.site = mission, site
+        self.path = path
+        self._lock = threading.Lock()
+        self.log = LogWriter(path, profile="uavcover")
+        now = time.time_ns()
+        self.log.attach("mission.yaml", "application/yaml", mission.text.encode(), now)
+        self.log.metadata("uavcover.flight", meta)
+        self.events: list[tuple[int, str, str]] = []
+        self.plans({})
+
+    def _write(self, topic: str, schema: str, msg: dict[str, Any], t_ns: int) -> None:
+        with self._lock:
+            if not self.log._file.closed:
+                self.log.write(topic, schema, msg, t_ns)
+
+    def say(self, text: str, level: str = "info") -> None:
+        """An event on /log."""
+        t = time.time_ns()
+        self.events.append((t, level, text))
+        msg = {
+            "timestamp": stamp(t),
+            "level": LOG_LEVEL[level],
+            "message": text,
+            "name": "uavcover.fly",
+            "file": "",
+            "line": 0,
+        }
+        self._write("/log", "foxglove.Log", msg, t)
+
+    def plans(self, plans: dict[str, list[VehicleMission]]) -> None:
+        """The area, no-fly zones and the plans being flown."""
+        fc = geojson_collection(
+            self.site, self.mission.area, self.mission.no_fly, plans, with_cells=False
+        )
+        t = time.time_ns()
+        self._write("/mission/geojson", "foxglove.GeoJSON", {"geojson": json.dumps(fc)}, t)
+
+    def frame(self, link: str, direction: str, sysid: int, data: bytes, t_ns: int) -> None:
+        """One raw MAVLink frame."""
+        msg = {
+            "timestamp": stamp(t_ns),
+            "direction": direction,
+            "system_id": sysid,
+            "link": link,
+            "data": base64.b64encode(data).decode(),
+        }
+        self._write("/mavlink/raw", "uavcover.MavlinkFrame", msg, t_ns)
+
+    def fix(self, vehicle_id: str, lat: float, lon: float, alt_rel_m: float) -> None:
+        t = time.time_ns()
+        msg = {
+            "timestamp": stamp(t),
+            "frame_id": vehicle_id,
+            "latitude": lat,
+            "longitude": lon,
+            "altitude": alt_rel_m,
+            "position_covariance": _COV,
+            "position_covariance_type": 0,
+        }
+        self._write(f"/fly/{vehicle_id}/fix", "foxglove.LocationFix", msg, t)
+
+    def stats(self, tracker: CoverageTracker, flight_s: float) -> None:
+        t = time.time_ns()
+        msg = {
+            "timestamp": stamp(t),
+            "planner": "flight",
+            "step": max(0, int(flight_s)),
+            "covered_fraction": min(1.0, tracker.fraction),
+            "covered_cells": tracker.covered_cells,
+            "needed_cells": tracker.needed_cells,
+            "path_length_m": round(sum(tracker.path_m.values()), 3),
+            "completed": tracker.complete,
+        }
+        self._write("/fly/stats", "uavcover.CoverageStats", msg, t)
+
+    def coverage(self, tracker: CoverageTracker) -> None:
+        t = time.time_ns()
+        g = self.site.grid
+        values = np.where(tracker.needed, np.where(tracker.covered, 2, 1), 0).astype(np.uint8)
+        data = np.flipud(values)  # Foxglove rows grow along +y, ours grow against it
+        e, n = g.grid_to_local(g.rows, 0)
+        yaw = -math.radians(g.heading_deg)
+        msg = {
+            "timestamp": stamp(t),
+            "frame_id": "map",
+            "pose": {
+                "position": {"x": float(e), "y": float(n), "z": 0.0},
+                "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(yaw / 2), "w": math.cos(yaw / 2)},
+            },
+            "column_count": g.cols,
+            "cell_size": {"x": g.cell_m, "y": g.cell_m},
+            "row_stride": g.cols,
+            "cell_stride": 1,
+            "fields": [{"name": "coverage", "offset": 0, "type": 1}],
+            "data": base64.b64encode(np.ascontiguousarray(data).tobytes()).decode(),
+        }
+        self._write("/fly/coverage", "foxglove.Grid", msg, t)
+
+    def finish(self, outcome: dict[str, Any]) -> None:
+        """The outcome as metadata, then the summary and footer."""
+        with self._lock:
+            if self.log._file.closed:
+                return
+            self.log.metadata(
+                "uavcover.flight_outcome",
+                {k: v if isinstance(v, str) else json.dumps(v) for k, v in outcome.items()},
+            )
+            self.log.close()
