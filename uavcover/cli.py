@@ -162,6 +162,10 @@ def inspect(
     log: Annotated[str, typer.Argument(metavar="LOG.mcap", help="An MCAP log.")],
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
     plot: Annotated[str | None, typer.Option(help="Write a coverage-over-steps PNG here.")] = None,
+    export_tlog: Annotated[
+        str | None,
+        typer.Option(metavar="TLOG", help="Write a flight log's MAVLink frames as a .tlog."),
+    ] = None,
 ) -> None:
     """Summarize a log like `mcap info`, plus the mission outcome; recover crashed logs (exit 3)."""
     from uavcover.errors import LogError
@@ -169,6 +173,10 @@ def inspect(
 
     try:
         summary = read_summary(log)
+        if export_tlog:
+            from uavcover.record.tlog import export_tlog as write_tlog
+
+            summary["tlog_frames"] = write_tlog(log, export_tlog)
     except LogError as err:
         _fail(str(err))
         return

@@ -25,6 +25,7 @@ from mcap.stream_reader import StreamReader
 from uavcover.errors import LogError
 
 STATS_SCHEMA = "uavcover.CoverageStats"
+FLIGHT = "flight"  # the planner name of a flight's stats (their step is flight seconds)
 FIX_SCHEMA = "foxglove.LocationFix"
 
 
@@ -118,6 +119,7 @@ def read_summary(path: str | Path) -> dict[str, Any]:
         "attachments": attachments,
         "metadata": metadata,
         "planners": _planners(stats, fixes, channels),
+        "flight": _flight(metadata),
         "recovered": not footer,
         "recovery_error": error if not footer else "",
     }
@@ -129,7 +131,7 @@ def _planners(stats, fixes, channels) -> list[dict[str, Any]]:
         msgs = sorted(msgs, key=lambda m: m["step"])
         done = [m["step"] for m in msgs if m.get("completed")]
         vehicles = {}
-        prefix = f"/plan/{name}/"
+        prefix = "/fly/" if name == FLIGHT else f"/plan/{name}/"
         for cid, pts in fixes.items():
             topic = channels[cid].topic
             if topic.startswith(prefix) and topic.endswith("/fix"):
@@ -147,6 +149,20 @@ def _planners(stats, fixes, channels) -> list[dict[str, Any]]:
             }
         )
     return out
+
+
+def _flight(metadata: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """A flight log's outcome (its `uavcover.flight_outcome` metadata), or None."""
+    for m in metadata:
+        if m["name"] == "uavcover.flight_outcome":
+            out: dict[str, Any] = {}
+            for k, v in m["data"].items():
+                try:
+                    out[k] = json.loads(v)
+                except ValueError:
+                    out[k] = v
+            return out
+    return None
 
 
 def _track_length_m(pts: list[tuple[float, float]]) -> float:
@@ -180,6 +196,16 @@ def _short(value: str, limit: int = 60) -> str:
     return value if len(value) <= limit else f"{value[: limit - 3]}... ({len(value)} chars)"
 
 
+def _curve_lines(p: dict[str, Any]) -> list[str]:
+    curve = p["coverage_curve"]
+    marks = [curve[int(i * (len(curve) - 1) / 4)] for i in range(5)] if curve else []
+    return [
+        "\t  coverage: " + "  ".join(f"{st}s:{c:.2f}" for st, c in marks),
+        "\t  paths: "
+        + ", ".join(f"{v} {m / 1000:.2f} km" for v, m in p["vehicle_path_length_m"].items()),
+    ]
+
+
 def format_summary(s: dict[str, Any]) -> str:
     """The summary as `mcap info`-style text, plus the mission outcome."""
     lines = [
@@ -208,6 +234,13 @@ def format_summary(s: dict[str, Any]) -> str:
         lines.append("mission outcome:")
         for p in s["planners"]:
             done = p["completion_step"] if p["completion_step"] is not None else "not completed"
+            if p["name"] == FLIGHT:
+                lines.append(
+                    f"\tflight: coverage {p['coverage_final']:.3f} after {p['steps']} s, "
+                    f"full coverage at {done} s, team distance {p['path_length_m'] / 1000:.2f} km"
+                )
+                lines.extend(_curve_lines(p))
+                continue
             lines.append(
                 f"\t{p['name']}: coverage {p['coverage_final']:.3f} after {p['steps']} steps, "
                 f"full coverage at step {done}, team path {p['path_length_m'] / 1000:.2f} km"
@@ -218,6 +251,20 @@ def format_summary(s: dict[str, Any]) -> str:
             lines.append(
                 "\t  paths: "
                 + ", ".join(f"{v} {m / 1000:.2f} km" for v, m in p["vehicle_path_length_m"].items())
+            )
+    f = s.get("flight")
+    if f:
+        lines.append(
+            f"flight:      {f.get('mode')} ({f.get('planner')}), {f.get('end_reason')}; "
+            f"completion {f.get('completion_s')} s, flight {f.get('flight_s')} s, "
+            f"{len(f.get('losses', []))} lost, {f.get('replans')} re-plans"
+        )
+        for loss in f.get("losses", []):
+            lines.append(f"\tlost {loss}")
+        dist = f.get("distance_m", {})
+        if dist:
+            lines.append(
+                "\tdistance: " + ", ".join(f"{v} {m / 1000:.2f} km" for v, m in dist.items())
             )
     if s["recovered"]:
         lines.append(

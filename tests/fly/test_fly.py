@@ -1,0 +1,86 @@
+"""`uavcover fly` end to end on the simulator (real UDP on loopback, 20x speed-up, wind)."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil
+
+from uavcover.cli import app
+
+TINY = str(Path(__file__).with_name("tiny.yaml"))
+runner = CliRunner()
+
+
+def _fly(tmp_path: Path, *args: str, env: dict | None = None) -> dict:
+    out = tmp_path / "run"
+    res = runner.invoke(
+        app, ["fly", TINY, "--sim", "--speedup", "20", "--out", str(out), "--json", *args], env=env
+    )
+    assert res.exit_code == 0, res.output
+    return json.loads(res.output.strip().splitlines()[-1])
+
+
+def test_static_flight_with_a_vehicle_killed_mid_mission(tmp_path):
+    o = _fly(tmp_path, "--kill", "b@60", "--loss-timeout", "1.5")
+    assert o["completed"] and o["covered_fraction"] == 1.0
+    assert len(o["losses"]) == 1 and o["losses"][0].startswith("b:")
+    assert o["replans"] >= 1
+    log = o["log"]
+    res = runner.invoke(app, ["inspect", log, "--export-tlog", str(tmp_path / "f.tlog")])
+    assert res.exit_code == 0, res.output
+    assert "flight:      static (lawnmower), area covered" in res.output
+    assert "lost b: no heartbeat" in res.output
+    tlog = mavutil.mavlink_connection(str(tmp_path / "f.tlog"))
+    kinds = set()
+    while (m := tlog.recv_match()) is not None:
+        kinds.add(m.get_type())
+    assert {"HEARTBEAT", "GLOBAL_POSITION_INT", "MISSION_ITEM_INT", "COMMAND_ACK"} <= kinds
+
+
+def test_reactive_flight_with_a_vehicle_killed_mid_mission(tmp_path):
+    o = _fly(tmp_path, "--mode", "reactive", "--planner", "frontier", "--kill", "b@70",
+             "--loss-timeout", "1.5")  # fmt: skip
+    assert o["completed"] and o["covered_fraction"] == 1.0
+    assert len(o["losses"]) == 1 and o["replans"] == 0
+
+
+def test_signed_flight(tmp_path):
+    key = bytes(range(32)).hex()
+    o = _fly(tmp_path, "--time-limit", "40", env={"UAVCOVER_SIGNING_KEY": key})
+    assert not o["losses"] and o["covered_fraction"] > 0.2
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--sim", "--mode", "bogus"], "--mode"),
+        (["--sim", "--kill", "zz@3"], "--kill"),
+        (["--sim", "--connect", "udpin:0.0.0.0:14550"], "not both"),
+        (["--kill", "a@3", "--connect", "udpin:0.0.0.0:14550"], "--kill"),
+        (["--sim", "--speedup", "0"], "--speedup"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
+    res = runner.invoke(app, ["fly", TINY, "--out", str(tmp_path / "x"), *args])
+    assert res.exit_code == 2 and message in res.output and "error:" in res.output
+    assert not (tmp_path / "x").exists()
+
+
+def test_bad_signing_key_env(tmp_path):
+    res = runner.invoke(
+        app,
+        ["fly", TINY, "--sim", "--out", str(tmp_path / "x")],
+        env={"UAVCOVER_SIGNING_KEY": "12"},
+    )
+    assert (
+        res.exit_code == 2
+        and "UAVCOVER_SIGNING_KEY" in res.output
+        and "12" not in res.output.split(":")[-1]
+    )
