@@ -536,7 +536,10 @@ def fly(
     ] = 10.0,
     kill: Annotated[
         list[str] | None,
-        typer.Option(metavar="VEHICLE@SECONDS", help="--sim: that vehicle dies then (repeat)."),
+        typer.Option(
+            metavar="VEHICLE@SECONDS",
+            help="--sim: that vehicle (team id or sysid) dies at that flight time (repeat).",
+        ),
     ] = None,
     out: Annotated[
         str | None, typer.Option(help="Output directory (default logs/<name>-fly-<timestamp>/).")
@@ -605,7 +608,7 @@ def fly(
     with contextlib.ExitStack() as stack:
         urls = list(connect or [])
         if sim:
-            from sim import FaultConfig, PortPlan, SimConfig, Simulator, WindConfig
+            from sim import PortPlan, SimConfig, Simulator, WindConfig
 
             config = SimConfig(
                 vehicles=len(mission.team),
@@ -615,19 +618,27 @@ def fly(
                 wind=WindConfig(
                     mission.wind_speed_m_s, mission.wind_from_deg, min(mission.turbulence, 2.0)
                 ),
-                faults=FaultConfig(kill_at_s=faults),
                 signing_key=key,
                 ports=PortPlan.ephemeral(),
             )
             simulator = stack.enter_context(Simulator(config))
             urls = [e.url for e in simulator.endpoints]
+
+            def inject(flight_s: float) -> None:
+                for index, at_s in list(faults.items()):
+                    if flight_s >= at_s:
+                        del faults[index]
+                        simulator.kill(index)
+
         display = None
         if not as_json and sys.stdout.isatty():
             from uavcover.link.display import LiveDisplay
 
             display = stack.enter_context(LiveDisplay(mission.name))
         try:
-            result = fly(mission, urls, out_dir, options, meta, display.update if display else None)
+            on_status = display.update if display else None
+            on_tick = inject if sim else None
+            result = fly(mission, urls, out_dir, options, meta, on_status, on_tick)
         except InputError as err:
             _fail(str(err))
             return

@@ -28,7 +28,7 @@ def _fly(tmp_path: Path, *args: str, env: dict | None = None) -> dict:
 
 
 def test_static_flight_with_a_vehicle_killed_mid_mission(tmp_path):
-    o = _fly(tmp_path, "--kill", "b@60", "--loss-timeout", "1.5")
+    o = _fly(tmp_path, "--kill", "b@30", "--loss-timeout", "1.5")
     assert o["completed"] and o["covered_fraction"] == 1.0
     assert len(o["losses"]) == 1 and o["losses"][0].startswith("b:")
     assert o["replans"] >= 1
@@ -45,7 +45,7 @@ def test_static_flight_with_a_vehicle_killed_mid_mission(tmp_path):
 
 
 def test_reactive_flight_with_a_vehicle_killed_mid_mission(tmp_path):
-    o = _fly(tmp_path, "--mode", "reactive", "--planner", "frontier", "--kill", "b@70",
+    o = _fly(tmp_path, "--mode", "reactive", "--planner", "frontier", "--kill", "b@30",
              "--loss-timeout", "1.5")  # fmt: skip
     assert o["completed"] and o["covered_fraction"] == 1.0
     assert len(o["losses"]) == 1 and o["replans"] == 0

@@ -145,6 +145,7 @@ class Flight:
         options: FlyOptions,
         meta: dict[str, str] | None = None,
         on_status: StatusCallback | None = None,
+        on_tick: Callable[[float], None] | None = None,
     ) -> None:
         if options.mode not in ("static", "reactive"):
             raise MissionError(f"--mode: {options.mode!r} is not static or reactive")
@@ -153,6 +154,7 @@ class Flight:
         if self.out_dir.exists() and any(self.out_dir.iterdir()):
             raise MissionError(f"{self.out_dir}: exists and is not empty; choose another --out")
         self.on_status = on_status
+        self.on_tick = on_tick
         self.site: Site = build_site(mission)
         self.config = task_config(mission, self.site)
         self._make = default_planner_factory(mission)
@@ -256,6 +258,7 @@ class Flight:
         self.log.plans({self.planner_name: run.missions})
         for v, m in zip(self.vehicles, run.missions, strict=True):
             v.items = m.items
+        self._clock_starts()
         self._each(self._upload_and_start, self.vehicles)
 
     def _upload_and_start(self, v: _Vehicle) -> None:
@@ -284,6 +287,7 @@ class Flight:
             cmd.change_speed(v.link, v.sysid, self.mission.speed_m_s)
             self.log.say(f"{v.vehicle_id}: taking off to {alt:g} m")
 
+        self._clock_starts()
         self._each(launch, self.vehicles)
         deadline = time.monotonic() + self.options.land_timeout_s
         while time.monotonic() < deadline:
@@ -306,22 +310,28 @@ class Flight:
 
     # -- monitoring ----------------------------------------------------------------------
 
+    def _clock_starts(self) -> None:
+        """Flight time counts from now (after planning), in each vehicle's clock."""
+        self._tick()
+        for v in self.vehicles:
+            if v.state.fix is not None:
+                v.boot0_ms = v.last_move_ms = v.state.fix.boot_ms
+
     def _flight_s(self) -> float:
         best = 0.0
         for v in self.vehicles:
             f = v.state.fix
-            if f is not None and v.boot0_ms is not None:
+            if f is not None and v.boot0_ms is not None and not v.lost:
                 best = max(best, (f.boot_ms - v.boot0_ms) / 1000.0)
         return best
 
     def _tick(self) -> None:
+        if self.on_tick is not None:
+            self.on_tick(self._flight_s())
         for v in self.vehicles:
             fixes = v.state.take_track()
             if not fixes:
                 continue
-            if v.boot0_ms is None:
-                v.boot0_ms = fixes[0].boot_ms
-                v.last_move_ms = fixes[0].boot_ms
             self.tracker.add(v.index, fixes)
             for f in fixes[:: max(1, len(fixes) // 4)]:
                 self.log.fix(v.vehicle_id, f.lat_deg, f.lon_deg, f.alt_rel_m)
@@ -544,6 +554,11 @@ def fly(
     options: FlyOptions = FlyOptions(),
     meta: dict[str, str] | None = None,
     on_status: StatusCallback | None = None,
+    on_tick: Callable[[float], None] | None = None,
 ) -> FlightResult:
-    """Fly `mission` with the vehicles on `urls`; write out_dir/flight.mcap (see the module)."""
-    return Flight(mission, urls, Path(out_dir), options, meta, on_status).run()
+    """Fly `mission` with the vehicles on `urls`; write out_dir/flight.mcap (see the module).
+
+    on_status(rows, coverage, flight_s) twice a second (the display); on_tick(flight_s)
+    every monitor tick (the CLI injects simulator faults at flight times with it).
+    """
+    return Flight(mission, urls, Path(out_dir), options, meta, on_status, on_tick).run()
