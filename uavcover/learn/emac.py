@@ -84,6 +84,8 @@ class EmacConfig:
     """weight of the critic loss"""
     max_grad_norm: float = 0.5
     """gradient clipping (global norm)"""
+    anneal_lr: bool = False
+    """decay the learning rate linearly to 0 over the episodes (the ppo preset turns it on)"""
     minibatches: int = 4
     """mini-batches per pass over a batch"""
     epochs: int = 1
@@ -138,7 +140,9 @@ class EmacConfig:
     @staticmethod
     def ppo(**changes: Any) -> EmacConfig:
         """The emac-ppo preset."""
-        base = dict(variant="ppo", epochs=4, value_norm=True, agent_state=True, lr=7e-4)
+        base = dict(
+            variant="ppo", epochs=4, value_norm=True, agent_state=True, lr=7e-4, anneal_lr=True
+        )
         base.update(changes)
         return EmacConfig(**base)
 
@@ -232,6 +236,10 @@ def train(
             comp, cov = greedy_evaluation(act, task, config.eval_episodes, seed=10_000_000)
             curve.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
             next_eval += config.eval_every
+
+        if config.anneal_lr:
+            for group in optim.param_groups:
+                group["lr"] = config.lr * max(0.0, 1.0 - episodes / config.episodes)
 
         # collect rollout: one batch of E episodes played to the end
         batch = rollout.collect(act, seed=config.seed * 1_000_003 + iteration * config.envs)
