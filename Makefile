@@ -22,6 +22,7 @@ demo: $(STAMP)
 	$(BIN)/uavcover bench env --envs 64
 	$(BIN)/uavcover eval --planner random --trials 20 --plot logs/demo-paths.png
 	$(BIN)/uavcover plan missions/example.yaml
+	$(BIN)/uavcover fly missions/example.yaml --sim --speedup 40
 
 test: $(STAMP)
 	$(BIN)/ruff check uavcover sim tests

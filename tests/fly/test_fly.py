@@ -84,3 +84,30 @@ def test_bad_signing_key_env(tmp_path):
         and "UAVCOVER_SIGNING_KEY" in res.output
         and "12" not in res.output.split(":")[-1]
     )
+
+
+def test_ctrl_c_sends_every_vehicle_home_and_finishes_the_log(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "uavcover.cli", "fly", TINY, "--sim", "--speedup", "10",
+         "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    log = out / "flight.mcap"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (log.exists() and log.stat().st_size > 20_000):
+        time.sleep(0.2)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    output, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130, output
+    res = runner.invoke(app, ["inspect", str(log), "--json"])
+    assert res.exit_code == 0, res.output  # a finished log (footer written), not recovered
+    summary = json.loads(res.output)
+    assert summary["flight"]["interrupted"] is True
+    assert summary["flight"]["end_reason"] == "interrupted (Ctrl-C)"

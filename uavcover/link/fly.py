@@ -9,8 +9,9 @@ Modes:
   step the ground maps each vehicle's reported position to its cell, builds the
   planner's environment from what the team has actually covered (`envstate`), runs the
   planner (the learned policy, or any registered planner) and streams each vehicle its
-  next cell centre as a position target. A step is decided when every vehicle is within
-  a third of a cell of its target, or after three cell-flight times.
+  next cell centre as a position target. A vehicle gets its next cell as soon as it is
+  within 0.4 cell of its target (the others fly on), every vehicle after three
+  cell-flight times without one.
 
 Coverage is measured from telemetry (`coverage`). A vehicle is lost after
 `loss_timeout_s` ground seconds without a heartbeat, or `stall_s` vehicle seconds without
@@ -30,12 +31,14 @@ from __future__ import annotations
 import concurrent.futures
 import math
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy import ndimage
 
 from uavcover.env.actions import DELTAS
 from uavcover.env.rollout import collect
@@ -54,7 +57,9 @@ from uavcover.mission.plan import default_planner_factory, plan_mission, task_co
 from uavcover.mission.site import Site, build_site
 
 M = mavlink
-_TICK_S = 0.05
+_TICK_S = 0.02
+#: A reactive vehicle is at its target cell within this many cells of the centre.
+REACHED_CELLS = 0.4
 
 
 @dataclass(frozen=True)
@@ -93,6 +98,7 @@ class _Vehicle:
     done: bool = False
     items: tuple = ()
     target: tuple[int, int] | None = None
+    heading: tuple[int, int] = (0, 0)
     last_move_ms: int = 0
     last_move_pos: tuple[float, float] | None = None
 
@@ -357,6 +363,8 @@ class Flight:
                 continue
             f = v.state.fix
             should_move = v.airborne and not v.done and v.state.armed
+            if self.options.mode == "reactive":
+                should_move = should_move and v.target is not None and not self._reached(v)
             if (
                 f is not None
                 and should_move
@@ -469,15 +477,31 @@ class Flight:
         if f is None or v.target is None:
             return False
         r, c = self.tracker.position(f.lat_deg, f.lon_deg)
-        return math.hypot(r - v.target[0] - 0.5, c - v.target[1] - 0.5) <= 1 / 3
+        dr, dc = r - v.target[0] - 0.5, c - v.target[1] - 0.5
+        if math.hypot(dr, dc) <= REACHED_CELLS:
+            return True
+        # flying on towards the cell beyond: past the target's centre counts as reached
+        return v.heading != (0, 0) and dr * v.heading[0] + dc * v.heading[1] >= 0
 
     def _reactive_step(self, alive: list[_Vehicle]) -> None:
+        """Decide for the vehicles at their targets (all of them after a step's timeout).
+
+        The env holds every remaining vehicle on its current target cell (where the ones
+        still on their way will be), so the decision for one vehicle knows where the
+        others go; only the vehicles that arrived get a new target, the others fly on.
+        """
         flight_s = self._flight_s()
-        step_s = self.site.grid.cell_m / self.mission.speed_m_s
-        if not all(self._reached(v) for v in alive) and flight_s < self._decide_at:
+        timed_out = flight_s >= self._decide_at
+        ready = alive if timed_out else [v for v in alive if self._reached(v)]
+        if not ready:
             return
-        self._decide_at = flight_s + 3 * step_s
-        cells = [v.target or self._cell_of(v) for v in alive]
+        self._decide_at = flight_s + 3 * self.site.grid.cell_m / self.mission.speed_m_s
+        ready_ids = {v.sysid for v in ready}
+        # the vehicles deciding are where they are; the others where they are going
+        cells = [
+            self._cell_of(v) if v.sysid in ready_ids or v.target is None else v.target
+            for v in alive
+        ]
         env = flight_env(
             self.config, self.site, [self.site.sensors[v.index] for v in alive], cells,
             self.tracker.covered, self.mission.max_steps,
@@ -487,28 +511,83 @@ class Flight:
         self._planner.reset(env)
         actions = np.asarray(self._planner(env))[0]
         free = free_cells(self.site)
-        taken: set[tuple[int, int]] = set()
         pos = env.pos[0]
+        taken = {
+            (int(p[0]), int(p[1]))
+            for v, p in zip(alive, pos, strict=True)
+            if v.sysid not in ready_ids
+        }
         for v, a, p in zip(alive, actions, pos, strict=True):
-            nxt = (int(p[0] + DELTAS[a][0]), int(p[1] + DELTAS[a][1]))
+            here = (int(p[0]), int(p[1]))
+            if v.sysid not in ready_ids:
+                v.target = here
+                continue
+            nxt = (here[0] + int(DELTAS[a][0]), here[1] + int(DELTAS[a][1]))
             inside = 0 <= nxt[0] < free.shape[0] and 0 <= nxt[1] < free.shape[1]
-            if nxt in taken or not inside or not free[nxt]:
-                nxt = (int(p[0]), int(p[1]))
+            if nxt in taken or not inside or not free[nxt] or nxt == here:
+                # stay, or a refused move, while cells are uncovered: head for the nearest
+                nxt = self._toward_uncovered(v, here, taken)
             taken.add(nxt)
+            v.heading = (nxt[0] - here[0], nxt[1] - here[1])
             v.target = nxt
 
+    def _toward_uncovered(
+        self, v: _Vehicle, here: tuple[int, int], taken: set[tuple[int, int]]
+    ) -> tuple[int, int]:
+        """The first move of a shortest free path to a cell from which this vehicle's
+        footprint sees an uncovered cell (here, if none is reachable or here is one)."""
+        k = self.site.sensors[v.index]
+        useful = ndimage.binary_dilation(
+            self.tracker.uncovered(), structure=np.ones((k, k), bool)
+        ) & free_cells(self.site)
+        if useful[here]:
+            return here
+        free = free_cells(self.site)
+        h, w = free.shape
+        prev: dict[tuple[int, int], tuple[int, int]] = {here: here}
+        queue = deque([here])
+        while queue:
+            cell = queue.popleft()
+            if useful[cell]:
+                while prev[cell] != here:
+                    cell = prev[cell]
+                return cell if cell not in taken else here
+            for dr, dc in DELTAS[1:]:
+                r, c = cell[0] + int(dr), cell[1] + int(dc)
+                if not (0 <= r < h and 0 <= c < w) or (r, c) in prev or not free[r, c]:
+                    continue
+                if dr and dc and not (free[cell[0] + dr, cell[1]] and free[cell[0], cell[1] + dc]):
+                    continue
+                prev[(r, c)] = cell
+                queue.append((r, c))
+        return here
+
     def _stream_targets(self) -> None:
+        """Stream each vehicle's position target: the centre of its target cell, or, while
+        it moves, of the cell beyond it in the same direction (when that cell is free), so
+        that it does not brake before every cell; the next decision comes before it."""
         alt = self.mission.altitude_m
+        free = free_cells(self.site)
+        h, w = free.shape
         for v in self.vehicles:
             if v.lost or v.target is None:
                 continue
-            lat, lon = self.site.grid.cell_to_geo(np.array([v.target]))[0]
+            aim = v.target
+            beyond = (aim[0] + v.heading[0], aim[1] + v.heading[1])
+            if v.heading != (0, 0) and 0 <= beyond[0] < h and 0 <= beyond[1] < w and free[beyond]:
+                aim = beyond
+            lat, lon = self.site.grid.cell_to_geo(np.array([aim]))[0]
             cmd.position_target(v.link, v.sysid, float(lat), float(lon), alt)
 
     # -- the end -------------------------------------------------------------------------
 
     def _land_all(self, wait: bool) -> None:
-        flying = [v for v in self.vehicles if not v.lost and not v.state.on_ground]
+        # a vehicle lost for lack of progress may still hear us: send it home too
+        flying = [
+            v
+            for v in self.vehicles
+            if not v.state.on_ground and v.state.heartbeat_age_s < self.options.loss_timeout_s
+        ]
 
         def go_home(v: _Vehicle) -> None:
             cmd.rtl(v.link, v.sysid)
@@ -521,7 +600,10 @@ class Flight:
         while time.monotonic() < deadline:
             self._tick()
             self._check_losses()
-            if all(v.lost or v.state.on_ground for v in self.vehicles):
+            if all(
+                v.state.on_ground or v.state.heartbeat_age_s > self.options.loss_timeout_s
+                for v in self.vehicles
+            ):
                 break
             time.sleep(_TICK_S)
         self.log.say("every vehicle landed or lost")

@@ -1,0 +1,62 @@
+"""Pure parts of the flight: coverage from fixes, the env set from telemetry, modes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from uavcover.link.coverage import CoverageTracker
+from uavcover.link.envstate import flight_env
+from uavcover.link.telemetry import Fix
+from uavcover.mission import load_mission
+from uavcover.mission.plan import task_config
+from uavcover.mission.site import build_site
+
+TINY = Path(__file__).with_name("tiny.yaml")
+
+
+def _setup():
+    m = load_mission(TINY)
+    s = build_site(m)
+    return m, s
+
+
+def _fix(site, cell, alt=20.0, t=0):
+    lat, lon = site.grid.cell_to_geo(np.array([cell]))[0]
+    return Fix(t, float(lat), float(lon), alt, 400.0 + alt)
+
+
+def test_a_fix_over_a_cell_centre_sees_the_planned_k_by_k_window():
+    m, s = _setup()
+    t = CoverageTracker(m, s, s.area)
+    t.add(0, [_fix(s, (3, 4), alt=19.5)])  # within the altitude tolerance
+    assert sorted(map(tuple, np.argwhere(t.covered))) == [
+        (r, c) for r in (2, 3, 4) for c in (3, 4, 5)
+    ]
+    t2 = CoverageTracker(m, s, s.area)
+    t2.add(0, [_fix(s, (3, 4), alt=10.0)])  # half the altitude: a 30 m footprint, 1 cell
+    assert np.argwhere(t2.covered).tolist() == [[3, 4]]
+    t3 = CoverageTracker(m, s, s.area)
+    t3.add(0, [_fix(s, (3, 4), alt=0.2)])  # on the ground: nothing
+    assert not t3.covered.any()
+
+
+def test_the_track_between_sparse_fixes_is_covered_and_measured():
+    m, s = _setup()
+    t = CoverageTracker(m, s, s.area)
+    t.add(1, [_fix(s, (1, 1), t=0), _fix(s, (1, 8), t=1000)])
+    assert t.covered[0:3, 0:10].all() and not t.covered[3:].any()
+    assert abs(t.path_m[1] - 7 * s.grid.cell_m) < 0.5
+    assert 0 < t.fraction < 1 and not t.complete
+
+
+def test_flight_env_marks_what_was_covered_and_places_the_agents():
+    m, s = _setup()
+    covered = np.zeros(s.grid.shape, bool)
+    covered[:, :5] = True
+    env = flight_env(task_config(m, s), s, [3], [(20, 20)], covered, 50)
+    assert env.n == 1 and env.pos[0, 0].tolist() == [7, 9]  # nearest free cell to off-grid
+    seen = env.seen_map()[0]
+    assert seen[:, :5].all()
+    assert env.remaining[0] == int((env.needed_map()[0] & ~seen).sum())
