@@ -8,7 +8,7 @@ import torch
 
 from uavcover.env import CoverageEnv
 from uavcover.learn import emac, iac, iql
-from uavcover.learn.common import load_checkpoint, save_checkpoint
+from uavcover.learn.common import config_dict, load_checkpoint, save_checkpoint
 from uavcover.learn.policy import LearnedPlanner
 from uavcover.planners import get_planner, rollout
 
@@ -51,7 +51,8 @@ def test_smoke_training_beats_random_and_the_untrained_policy(algo: str) -> None
 def test_training_is_seeded() -> None:
     cfg = emac.EmacConfig.ppo(episodes=64, envs=32, seed=3, **TINY)
     a, b = emac.train(cfg), emac.train(cfg)
-    for pa, pb in zip(a.actor.parameters(), b.actor.parameters(), strict=True):
+    actor_a, actor_b = a.networks["actor"], b.networks["actor"]
+    for pa, pb in zip(actor_a.parameters(), actor_b.parameters(), strict=True):
         assert torch.equal(pa, pb)
     assert a.curve.rows[-1]["eval_coverage"] == b.curve.rows[-1]["eval_coverage"]
 
@@ -62,7 +63,7 @@ def test_checkpoint_round_trip_loads_with_weights_only(tmp_path) -> None:
     path = save_checkpoint(
         tmp_path / "p.pt",
         "emac-ppo",
-        emac.config_dict(cfg),
+        config_dict(cfg),
         cfg.task(),
         res.state(),
         {"note": "test"},
@@ -73,7 +74,7 @@ def test_checkpoint_round_trip_loads_with_weights_only(tmp_path) -> None:
     assert data["task"]["sensors"] == [3, 3]
     planner = LearnedPlanner(str(path))
     for name, p in planner.policy.net.state_dict().items():
-        assert torch.equal(p, res.actor.state_dict()[name])
+        assert torch.equal(p, res.networks["actor"].state_dict()[name])
     env = CoverageEnv(cfg.task().with_(collision="deactivate"), 4)
     ep = rollout(env, planner, seeds=0)
     assert ep.coverage.min() > 0
@@ -86,7 +87,7 @@ def test_iac_and_iql_checkpoints_act(tmp_path) -> None:
     ]:
         res = mod.train(cfg)
         path = save_checkpoint(
-            tmp_path / f"{algo}.pt", algo, mod.config_dict(cfg), cfg.task(), res.state(), {}
+            tmp_path / f"{algo}.pt", algo, config_dict(cfg), cfg.task(), res.state(), {}
         )
         planner = LearnedPlanner(str(path), name=algo)
         env = CoverageEnv(cfg.task().with_(collision="deactivate"), 2)

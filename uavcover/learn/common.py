@@ -10,14 +10,14 @@ from __future__ import annotations
 import csv
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
-from uavcover.env.config import TaskConfig
+from uavcover.env.config import RewardWeights, TaskConfig
 from uavcover.env.core import CoverageEnv
 from uavcover.env.rollout import run_episodes
 from uavcover.errors import ConfigError
@@ -25,11 +25,95 @@ from uavcover.learn.shield import shielded_actions
 
 CHECKPOINT_FORMAT = "uavcover.policy.v1"
 
+
+@dataclass(frozen=True)
+class RunSettings:
+    """The settings every training run shares: its task and its budget."""
+
+    # task (trained with the training collision rule: no-move plus penalty)
+    size: int = 16
+    """grid side M"""
+    agents: int = 3
+    """team size n"""
+    sensors: tuple[int, ...] | None = None
+    """sensor side k per agent; None = all 7"""
+    obstacle_density: float = 0.1
+    """fraction of random obstacle cells"""
+    max_steps: int = 100
+    """episode timeout"""
+    comm_delay: int = 0
+    """training-time communication delay (the paper trains without factors)"""
+    wind: float = 0.0
+    """training-time wind turbulence probability"""
+    dropout_prob: float = 0.0
+    """training-time per-step dropout probability"""
+    rewards: RewardWeights = field(default_factory=RewardWeights)
+    """reward weights of the training task"""
+    # budget
+    episodes: int = 15_000
+    """training episodes (the paper trains 15,000)"""
+    envs: int = 64
+    """parallel environments E: one batch of E episodes per update"""
+    seed: int = 0
+    """seed of parameters, sampling and training instances"""
+    time_limit_s: float | None = None
+    """stop after this much wall time (None: run all episodes)"""
+    torch_threads: int = 1
+    """torch CPU threads: 1, since the networks are small and the env shares the cores"""
+    # evaluation during training (the paper: every 100 episodes, 40 greedy episodes)
+    eval_every: int = 100
+    """episodes between greedy evaluations"""
+    eval_episodes: int = 40
+    """greedy episodes per evaluation"""
+
+    def task(self) -> TaskConfig:
+        """The training task."""
+        return TaskConfig(
+            size=self.size,
+            agents=self.agents,
+            sensors=self.sensors,
+            obstacle_density=self.obstacle_density,
+            max_steps=self.max_steps,
+            comm_delay=self.comm_delay,
+            wind=self.wind,
+            dropout_prob=self.dropout_prob,
+            collision="stop",
+            rewards=self.rewards,
+        )
+
+
+def config_dict(config: RunSettings) -> dict[str, Any]:
+    """A run's settings as plain data (for checkpoints and reports)."""
+    out = asdict(config)
+    out["sensors"] = list(config.sensors) if config.sensors is not None else None
+    return out
+
+
 #: act(obs {k: (E, n_k, L)}, mask (E, n, 9) bool, greedy) -> actions (E, n), their
 #: log-probabilities (E, n), and the masked action scores (E, n, 9) (logits or Q-values)
 ActFn = Callable[
     [dict[int, torch.Tensor], torch.Tensor, bool], tuple[torch.Tensor, torch.Tensor, torch.Tensor]
 ]
+
+
+@dataclass
+class TrainResult:
+    """What a training run returns: its networks, curve and timing.
+
+    networks: name -> module; `saved` names those a checkpoint keeps (what acting needs).
+    """
+
+    networks: dict[str, torch.nn.Module]
+    saved: tuple[str, ...]
+    curve: Curve
+    episodes: int
+    agent_steps: int
+    wall_s: float
+    config: RunSettings
+
+    def state(self) -> dict[str, Any]:
+        """The state dicts a checkpoint stores."""
+        return {name: self.networks[name].state_dict() for name in self.saved}
 
 
 @dataclass

@@ -16,19 +16,20 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from uavcover.env.config import RewardWeights, TaskConfig
 from uavcover.learn.common import (
     ActFn,
     Batch,
     Curve,
     Rollout,
+    RunSettings,
+    TrainResult,
     discounted_returns,
     greedy_evaluation,
     set_seed,
@@ -38,41 +39,11 @@ from uavcover.learn.triplet import sample_triplets, triplet_loss
 
 
 @dataclass(frozen=True)
-class EmacConfig:
+class EmacConfig(RunSettings):
     """Every setting of an EMAC run (defaults: the paper's task and our choices)."""
 
-    # task (trained with the training collision rule: no-move plus penalty)
-    size: int = 16
-    """grid side M"""
-    agents: int = 3
-    """team size n"""
-    sensors: tuple[int, ...] | None = None
-    """sensor side k per agent; None = all 7"""
-    obstacle_density: float = 0.1
-    """fraction of random obstacle cells"""
-    max_steps: int = 100
-    """episode timeout"""
-    comm_delay: int = 0
-    """training-time communication delay (the paper trains without factors)"""
-    wind: float = 0.0
-    """training-time wind turbulence probability"""
-    dropout_prob: float = 0.0
-    """training-time per-step dropout probability"""
-    rewards: RewardWeights = field(default_factory=RewardWeights)
-    """reward weights of the training task"""
-    # run
     variant: Literal["paper", "ppo"] = "paper"
     """"paper": Monte-Carlo returns, one update pass; "ppo": GAE + clipped PPO epochs"""
-    episodes: int = 15_000
-    """training episodes (the paper trains 15,000)"""
-    envs: int = 64
-    """parallel environments E: one batch of E episodes per update"""
-    seed: int = 0
-    """seed of parameters, sampling and training instances"""
-    time_limit_s: float | None = None
-    """stop after this much wall time (None: run all episodes)"""
-    torch_threads: int = 1
-    """torch CPU threads: 1, since the networks are small and the env shares the cores"""
     # optimisation
     lr: float = 5e-4
     """Adam learning rate (embeddings, actor and critic)"""
@@ -116,26 +87,6 @@ class EmacConfig:
     """anchors per update"""
     triplet_candidates: int = 8
     """negatives sampled per anchor for semi-hard mining"""
-    # evaluation during training (the paper: every 100 episodes, 40 greedy episodes)
-    eval_every: int = 100
-    """episodes between greedy evaluations"""
-    eval_episodes: int = 40
-    """greedy episodes per evaluation"""
-
-    def task(self) -> TaskConfig:
-        """The training task."""
-        return TaskConfig(
-            size=self.size,
-            agents=self.agents,
-            sensors=self.sensors,
-            obstacle_density=self.obstacle_density,
-            max_steps=self.max_steps,
-            comm_delay=self.comm_delay,
-            wind=self.wind,
-            dropout_prob=self.dropout_prob,
-            collision="stop",
-            rewards=self.rewards,
-        )
 
     @staticmethod
     def ppo(**changes: Any) -> EmacConfig:
@@ -145,22 +96,6 @@ class EmacConfig:
         )
         base.update(changes)
         return EmacConfig(**base)
-
-
-@dataclass
-class TrainResult:
-    """What `train` returns: networks, curve and timing."""
-
-    actor: EmacActor
-    critic: Critic
-    curve: Curve
-    episodes: int
-    agent_steps: int
-    wall_s: float
-    config: EmacConfig
-
-    def state(self) -> dict[str, Any]:
-        return {"actor": self.actor.state_dict()}
 
 
 class RunningNorm:
@@ -277,9 +212,9 @@ def train(
             progress(stats)
     comp, cov = greedy_evaluation(act, task, config.eval_episodes, seed=10_000_000)
     curve.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
-    return TrainResult(
-        actor, critic, curve, episodes, agent_steps, time.perf_counter() - start, config
-    )
+    nets = {"actor": actor, "critic": critic}
+    wall_s = time.perf_counter() - start
+    return TrainResult(nets, ("actor",), curve, episodes, agent_steps, wall_s, config)
 
 
 def _flatten(batch: Batch, groups: list[tuple[int, np.ndarray]], n: int) -> dict[str, Any]:
@@ -426,11 +361,3 @@ def _update(actor, critic, optim, params, data, batch, adv, returns, norm, gen, 
             stats["loss/entropy"] += float(entropy.detach())
             updates += 1
     return {k: v / max(updates, 1) for k, v in stats.items()}
-
-
-def config_dict(config: EmacConfig) -> dict[str, Any]:
-    """The config as plain data (for checkpoints and reports)."""
-    out = asdict(config)
-    out["sensors"] = list(config.sensors) if config.sensors is not None else None
-    out["rewards"] = asdict(config.rewards)
-    return out

@@ -11,43 +11,28 @@ from __future__ import annotations
 import copy
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from uavcover.env.config import TaskConfig
-from uavcover.learn.common import Curve, Rollout, greedy_evaluation, set_seed
+from uavcover.learn.common import (
+    Curve,
+    Rollout,
+    RunSettings,
+    TrainResult,
+    greedy_evaluation,
+    set_seed,
+)
 from uavcover.learn.iac import agent_slots
 from uavcover.learn.networks import NEG_INF, PerAgentQ
 
 
 @dataclass(frozen=True)
-class IqlConfig:
+class IqlConfig(RunSettings):
     """Every setting of an IQL run."""
 
-    size: int = 16
-    """grid side M"""
-    agents: int = 3
-    """team size n"""
-    sensors: tuple[int, ...] | None = None
-    """sensor side k per agent; None = all 7"""
-    obstacle_density: float = 0.1
-    """fraction of random obstacle cells"""
-    max_steps: int = 100
-    """episode timeout"""
-    episodes: int = 15_000
-    """training episodes"""
-    envs: int = 64
-    """parallel environments per batch"""
-    seed: int = 0
-    """seed of parameters, exploration and training instances"""
-    time_limit_s: float | None = None
-    """stop after this much wall time"""
-    torch_threads: int = 1
-    """torch CPU threads: 1, since the networks are small and the env shares the cores"""
     lr: float = 5e-4
     """Adam learning rate"""
     gamma: float = 0.98
@@ -68,34 +53,6 @@ class IqlConfig:
     """fraction of the episodes over which epsilon decays linearly"""
     hidden: int = 64
     """hidden width of every Q-network"""
-    eval_every: int = 100
-    """episodes between greedy evaluations"""
-    eval_episodes: int = 40
-    """greedy episodes per evaluation"""
-
-    def task(self) -> TaskConfig:
-        """The training task (training collision rule)."""
-        return TaskConfig(
-            size=self.size,
-            agents=self.agents,
-            sensors=self.sensors,
-            obstacle_density=self.obstacle_density,
-            max_steps=self.max_steps,
-            collision="stop",
-        )
-
-
-@dataclass
-class IqlResult:
-    nets: PerAgentQ
-    curve: Curve
-    episodes: int
-    agent_steps: int
-    wall_s: float
-    config: IqlConfig
-
-    def state(self) -> dict[str, Any]:
-        return {"nets": self.nets.state_dict()}
 
 
 class Replay:
@@ -150,7 +107,7 @@ def make_act(nets: PerAgentQ, slots, gen: torch.Generator, epsilon: list[float])
 
 def train(
     config: IqlConfig, progress: Callable[[dict[str, float]], None] | None = None
-) -> IqlResult:
+) -> TrainResult:
     """Train IQL under `config`."""
     torch.set_num_threads(config.torch_threads)
     gen = set_seed(config.seed)
@@ -228,10 +185,6 @@ def train(
             )
     comp, cov = greedy_evaluation(act, task, config.eval_episodes, seed=10_000_000)
     curve.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
-    return IqlResult(nets, curve, episodes, agent_steps, time.perf_counter() - start, config)
-
-
-def config_dict(config: IqlConfig) -> dict[str, Any]:
-    out = asdict(config)
-    out["sensors"] = list(config.sensors) if config.sensors is not None else None
-    return out
+    return TrainResult(
+        {"nets": nets}, ("nets",), curve, episodes, agent_steps, time.perf_counter() - start, config
+    )

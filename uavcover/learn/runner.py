@@ -17,7 +17,7 @@ from typing import Any
 import torch
 
 from uavcover.learn import emac, iac, iql
-from uavcover.learn.common import plot_curves, save_checkpoint
+from uavcover.learn.common import config_dict, plot_curves, save_checkpoint
 
 ALGORITHMS = ("emac", "emac-ppo", "iac", "iql")
 
@@ -91,11 +91,11 @@ def run(algo: str, config: Any, out: Path, show_progress: bool = True) -> dict[s
         "final_eval_completion": result.curve.rows[-1]["eval_completion"],
         "final_eval_coverage": result.curve.rows[-1]["eval_coverage"],
     }
-    save_checkpoint(out / "policy.pt", algo, module.config_dict(config), task, result.state(), meta)
+    save_checkpoint(out / "policy.pt", algo, config_dict(config), task, result.state(), meta)
     result.curve.write_csv(out / "curve.csv")
     plot_curves(
         {algo: result.curve.rows}, out / "curve.png", f"{algo} on {task.height}x{task.width}"
     )
-    summary = {"algo": algo, "config": module.config_dict(config), "task": task.describe(), **meta}
+    summary = {"algo": algo, "config": config_dict(config), "task": task.describe(), **meta}
     (out / "train.json").write_text(json.dumps(summary, indent=2))
     return summary

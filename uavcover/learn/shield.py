@@ -18,8 +18,12 @@ from uavcover.env.actions import DELTAS
 from uavcover.env.core import CoverageEnv
 
 
-def shielded_actions(env: CoverageEnv, scores: torch.Tensor, sample: bool = False,
-                     generator: torch.Generator | None = None) -> np.ndarray:
+def shielded_actions(
+    env: CoverageEnv,
+    scores: torch.Tensor,
+    sample: bool = False,
+    generator: torch.Generator | None = None,
+) -> np.ndarray:
     """Actions (E, n) from scores (E, n, 9) (masked logits; -inf-like = invalid).
 
     greedy: each agent's highest-scoring action that does not collide with earlier agents'
