@@ -221,19 +221,14 @@ class CoverageEnv:
         if cfg.collision == "deactivate":
             gone = collided
             self.active &= ~gone
-            if gone.any():
-                np.put_along_axis(self.occ, np.where(gone, self.flat, 0), False, axis=1)
-                self.occ[:, 0] = False  # index 0 is padding: never occupied
+            self._occupy(gone, False)
         self.rewards -= cfg.rewards.collision * collided
         self.collisions += collided
 
         if moving.any():
-            new_flat = self.flat + self._move_off[a]
-            np.put_along_axis(self.occ, np.where(moving, self.flat, 0), False, axis=1)
-            self.occ[:, 0] = False
-            self.flat = np.where(moving, new_flat, self.flat)
-            np.put_along_axis(self.occ, np.where(moving, self.flat, 0), True, axis=1)
-            self.occ[:, 0] = False
+            self._occupy(moving, False)
+            self.flat = np.where(moving, self.flat + self._move_off[a], self.flat)
+            self._occupy(moving, True)
             self.pos += DELTAS[a] * moving[..., None]
             self.path_length += STEP_LENGTH[a] * moving
         self.last_action[:] = np.where(acting, a, self.last_action)
@@ -327,6 +322,13 @@ class CoverageEnv:
         """The interior (E, H, W) of the code map (a view)."""
         return self.code.reshape(self.num_envs, self.hp, self.wp)[self._interior]
 
+    def _occupy(self, which: np.ndarray, value: bool) -> None:
+        """Mark the cells of the agents `which` (E, n) occupied or free."""
+        if which.any():
+            # Agents not in `which` write to padded index 0, which is never a cell.
+            np.put_along_axis(self.occ, np.where(which, self.flat, 0), value, axis=1)
+            self.occ[:, 0] = False
+
     def _schedule_drops(self) -> None:
         cfg = self.config
         self.drop_step[:] = 0
@@ -355,8 +357,7 @@ class CoverageEnv:
         if drop.any():
             self.active &= ~drop
             self.dropped |= drop
-            np.put_along_axis(self.occ, np.where(drop, self.flat, 0), False, axis=1)
-            self.occ[:, 0] = False
+            self._occupy(drop, False)
 
     def _collisions(self, a: np.ndarray) -> np.ndarray:
         """(E, n) bool: which of the chosen moves a collide (see the module docstring)."""
