@@ -552,6 +552,9 @@ def fly(
         str | None,
         typer.Option(help="Signing key file (else $UAVCOVER_SIGNING_KEY; 64 hex digits)."),
     ] = None,
+    policy: Annotated[
+        str | None, typer.Option(help="Checkpoint for a learned planner (overrides the file's).")
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Upload and fly the mission over MAVLink (or on the simulator), react, record to MCAP."""
@@ -580,6 +583,10 @@ def fly(
         _fail(f"--loss-timeout: {loss_timeout} must be a positive number of seconds")
     try:
         mission = load_mission(mission_file)
+        if policy is not None:
+            import dataclasses
+
+            mission = dataclasses.replace(mission, policy=policy)
         key = None
         if signing_key_file:
             key = read_key_file(signing_key_file)
