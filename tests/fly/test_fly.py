@@ -27,6 +27,29 @@ def _fly(tmp_path: Path, *args: str, env: dict | None = None) -> dict:
     return json.loads(res.output.strip().splitlines()[-1])
 
 
+def _validate_log(path: Path) -> None:
+    """Every message against the official Foxglove schemas (ours for uavcover.*)."""
+    from jsonschema import Draft202012Validator
+    from mcap.reader import make_reader
+
+    from uavcover.record.schemas import SCHEMAS
+
+    official = Path(__file__).resolve().parents[2].parent / "shared" / "foxglove-schemas"
+    seen = set()
+    with open(path, "rb") as f:
+        for schema, _, message in make_reader(f).iter_messages():
+            name = schema.name
+            if name.startswith("foxglove.") and official.is_dir():
+                ref = json.loads((official / f"{name.split('.', 1)[1]}.json").read_text())
+            else:
+                ref = SCHEMAS[name]
+            data = json.loads(message.data)
+            Draft202012Validator(ref).validate(data)
+            Draft202012Validator(json.loads(schema.data)).validate(data)
+            seen.add(name)
+    assert seen == set(SCHEMAS)
+
+
 def test_static_flight_with_a_vehicle_killed_mid_mission(tmp_path):
     o = _fly(tmp_path, "--kill", "b@30", "--loss-timeout", "1.5")
     assert o["completed"] and o["covered_fraction"] == 1.0
@@ -37,6 +60,7 @@ def test_static_flight_with_a_vehicle_killed_mid_mission(tmp_path):
     assert res.exit_code == 0, res.output
     assert "flight:      static (lawnmower), area covered" in res.output
     assert "lost b: no heartbeat" in res.output
+    _validate_log(Path(log))
     tlog = mavutil.mavlink_connection(str(tmp_path / "f.tlog"))
     kinds = set()
     while (m := tlog.recv_match()) is not None:

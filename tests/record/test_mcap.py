@@ -79,7 +79,7 @@ def test_every_message_validates_against_the_official_schemas(planned: Path):
         summary = reader.get_summary()
         attachments = list(reader.iter_attachments())
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
-    assert set(seen) == set(SCHEMAS)
+    assert set(seen) == set(SCHEMAS) - {"uavcover.MavlinkFrame"}  # raw frames: flight logs
     assert [a.name for a in attachments] == ["mission.yaml"]
     assert attachments[0].data.decode() == SMALL.replace(
         "planners: [nrl]", "planners: [nrl, frontier]"
