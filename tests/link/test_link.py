@@ -176,3 +176,26 @@ def test_fifty_uploads_over_twenty_percent_loss_each_way():
     ok, n = _lossy_uploads(50, 0.2)
     print(f"lossy relay: {ok}/{n} uploads completed and verified")
     assert ok == n
+
+
+def test_one_udpin_url_with_several_vehicles():
+    import socket
+
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", 0))
+    port = probe.getsockname()[1]
+    probe.close()
+    plan = PortPlan(offboard_bind_base=0, offboard_remote_base=None, gcs_bind_base=0,
+                    gcs_remote_port=port)  # fmt: skip
+    s = _sim(vehicles=2, ports=plan)
+    try:
+        with connect(f"udpin:127.0.0.1:{port}") as link:
+            found = link.discover(system_ids=[1, 2], timeout_s=5)
+            for sysid, st in found.items():
+                while st.fix is None:
+                    time.sleep(0.05)
+                items = _items(st.fix.lat_deg, st.fix.lon_deg, n=4 + sysid)
+                mc.upload_verified(link, sysid, items)  # each goes to its own vehicle
+            assert [len(v.mission_items) for v in s.vehicles] == [5, 6]
+    finally:
+        s.stop()
