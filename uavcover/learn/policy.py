@@ -32,6 +32,8 @@ BUILTIN_PREFIX = "builtin:"
 def builtin_names() -> list[str]:
     """Names of the shipped policies."""
     folder = resources.files("uavcover.learn") / "builtin"
+    if not folder.is_dir():
+        return []
     return sorted(p.name.removesuffix(".pt") for p in folder.iterdir() if p.name.endswith(".pt"))
 
 
