@@ -3,18 +3,21 @@
 As the spec says (mavlink.io services/mission): MISSION_COUNT, then the vehicle pulls each
 item with MISSION_REQUEST_INT and ends with MISSION_ACK. The ground waits `ack_timeout_s`
 (1500 ms) for the first answer and `item_timeout_s` (250 ms) for each later one, and
-repeats what it last sent after each timeout, at most `retries` (5) times in a row before
-it cancels. Requests for an item already sent are answered again (the item was lost);
-a request for an earlier item after a later one is served too (the vehicle decides the
-order); a repeated final item draws the ACK again from a vehicle that lost it. Any error
-ACK ends the transfer with a `MissionTransferError` naming the MAV_MISSION_RESULT and the
-item it came after. An upload is checked by downloading it back (`verify`).
+repeats what it last sent after each timeout, at most `retries` (5) times in a row
+before it cancels -- while the vehicle stays silent; while its telemetry still arrives a
+timeout is a lost packet and up to 4 x `retries` tries are made. Requests for an item
+already sent are answered again (the item was lost); a request for an earlier item after
+a later one is served too (the vehicle decides the order); a repeated final item draws
+the ACK again from a vehicle that lost it. Any error ACK ends the transfer with a
+`MissionTransferError` naming the MAV_MISSION_RESULT and the item it came after. An
+upload is checked by downloading it back (`verify`).
 """
 
 from __future__ import annotations
 
 import math
 import struct
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -47,6 +50,37 @@ class MissionTransferError(LinkError):
         )
 
 
+#: While the vehicle is heard from (telemetry arrives), a timeout is a lost packet, not a
+#: dead partner: it may be retried this many times `retries` in a row.
+LOSSY_FACTOR = 4
+
+
+class _Budget:
+    """The retries of one exchange: `retries` in a row while the vehicle is silent, up to
+    LOSSY_FACTOR times as many while it is heard from (the link drops, the vehicle lives)."""
+
+    def __init__(self, link: Link, sysid: int, retries: int) -> None:
+        self.link, self.sysid, self.retries = link, sysid, retries
+        self.silent = self.misses = 0
+        self.since = time.monotonic()
+
+    def start(self) -> None:
+        """A new wait begins now."""
+        self.since = time.monotonic()
+
+    def miss(self) -> bool:
+        """The wait timed out; True while another try is allowed."""
+        st = self.link.vehicles.get(self.sysid)
+        heard = st is not None and st.last_message_mono_s >= self.since
+        self.misses += 1
+        self.silent = 0 if heard else self.silent + 1
+        return self.silent <= self.retries and self.misses <= self.retries * LOSSY_FACTOR
+
+    def hit(self) -> None:
+        """An answer came: the counts start again."""
+        self.silent = self.misses = 0
+
+
 def _mission_msg(sysid: int, kinds: tuple[str, ...], mission_type: int):
     def pred(m: mavlink.MAVLink_message) -> bool:
         return (
@@ -75,12 +109,13 @@ def upload(
     with link.subscribe(_mission_msg(sysid, kinds, mission_type)) as sub:
         last = link.mav.mission_count_encode(sysid, 1, count, mission_type)
         link.send(last, sysid)
-        timeout, misses, highest, sent_seq = timeouts.ack_timeout_s, 0, -1, None
+        timeout, highest, sent_seq = timeouts.ack_timeout_s, -1, None
+        budget = _Budget(link, sysid, timeouts.retries)
         while True:
+            budget.start()
             m = sub.get(timeout)
             if m is None:
-                misses += 1
-                if misses > timeouts.retries:
+                if not budget.miss():
                     _cancel(link, sysid, mission_type)
                     raise MissionTransferError(
                         sysid,
@@ -92,7 +127,7 @@ def upload(
                 link.send(last, sysid)
                 resent += 1
                 continue
-            misses = 0
+            budget.hit()
             if m.get_type() == "MISSION_ACK":
                 if m.type == M.MAV_MISSION_ACCEPTED and highest == count - 1:
                     return resent
@@ -153,11 +188,15 @@ def download(
     with link.subscribe(_mission_msg(sysid, ("MISSION_COUNT", "MISSION_ACK"), mission_type)) as sub:
         ask = link.mav.mission_request_list_encode(sysid, 1, mission_type)
         count_msg = None
-        for _ in range(timeouts.retries + 1):
+        budget = _Budget(link, sysid, timeouts.retries)
+        while True:
             link.send(ask, sysid)
+            budget.start()
             m = sub.get(timeouts.ack_timeout_s)
             if m is None:
-                continue
+                if budget.miss():
+                    continue
+                break
             if m.get_type() == "MISSION_ACK":
                 raise MissionTransferError(
                     sysid, "download", mission_result_name(m.type), None, "refused by the vehicle"
@@ -173,14 +212,18 @@ def download(
         for seq in range(count):
             ask = link.mav.mission_request_int_encode(sysid, 1, seq, mission_type)
             got = None
-            for _ in range(timeouts.retries + 1):
+            budget = _Budget(link, sysid, timeouts.retries)
+            while True:
                 link.send(ask, sysid)
+                budget.start()
                 while True:
                     m = sub.get(timeouts.item_timeout_s)
                     if m is None or m.get_type() == "MISSION_ACK" or m.seq == seq:
                         break
                 if m is None:
-                    continue
+                    if budget.miss():
+                        continue
+                    break
                 if m.get_type() == "MISSION_ACK":
                     raise MissionTransferError(
                         sysid,
@@ -268,11 +311,15 @@ def clear(
     """MISSION_CLEAR_ALL, retried until the vehicle ACKs."""
     with link.subscribe(_mission_msg(sysid, ("MISSION_ACK",), mission_type)) as sub:
         msg = link.mav.mission_clear_all_encode(sysid, 1, mission_type)
-        for _ in range(timeouts.retries + 1):
+        budget = _Budget(link, sysid, timeouts.retries)
+        while True:
             link.send(msg, sysid)
+            budget.start()
             m = sub.get(timeouts.ack_timeout_s)
             if m is None:
-                continue
+                if budget.miss():
+                    continue
+                break
             if m.type == M.MAV_MISSION_ACCEPTED:
                 return
             raise MissionTransferError(
