@@ -81,12 +81,18 @@ class _Budget:
         self.silent = self.misses = 0
 
 
-def _mission_msg(sysid: int, kinds: tuple[str, ...], mission_type: int):
+def _mission_msg(sysid: int, kinds: tuple[str, ...], mission_type: int, errors_only: bool = False):
+    """A predicate for this vehicle's mission messages of these kinds; errors_only: only
+    error ACKs (a download ignores the ACCEPTED a vehicle repeats for an upload's last item)."""
+
     def pred(m: mavlink.MAVLink_message) -> bool:
         return (
             m.get_srcSystem() == sysid
             and m.get_type() in kinds
             and getattr(m, "mission_type", 0) == mission_type
+            and not (
+                errors_only and m.get_type() == "MISSION_ACK" and m.type == M.MAV_MISSION_ACCEPTED
+            )
         )
 
     return pred
@@ -185,7 +191,8 @@ def download(
     link: Link, sysid: int, mission_type: int = MISSION, timeouts: Timeouts = Timeouts()
 ) -> list[MissionItem]:
     """The vehicle's stored plan, item by item."""
-    with link.subscribe(_mission_msg(sysid, ("MISSION_COUNT", "MISSION_ACK"), mission_type)) as sub:
+    kinds = ("MISSION_COUNT", "MISSION_ACK")
+    with link.subscribe(_mission_msg(sysid, kinds, mission_type, errors_only=True)) as sub:
         ask = link.mav.mission_request_list_encode(sysid, 1, mission_type)
         count_msg = None
         budget = _Budget(link, sysid, timeouts.retries)
@@ -208,7 +215,7 @@ def download(
     count = count_msg.count
     out: list[MissionItem] = []
     kinds = ("MISSION_ITEM_INT", "MISSION_ACK")
-    with link.subscribe(_mission_msg(sysid, kinds, mission_type)) as sub:
+    with link.subscribe(_mission_msg(sysid, kinds, mission_type, errors_only=True)) as sub:
         for seq in range(count):
             ask = link.mav.mission_request_int_encode(sysid, 1, seq, mission_type)
             got = None
