@@ -27,6 +27,7 @@ from uavcover.learn.networks import NEG_INF, EmacActor, PerAgentActorCritic, Per
 from uavcover.learn.shield import shielded_actions
 
 BUILTIN_PREFIX = "builtin:"
+DEFAULT_BUILTIN = "builtin:emac-16"
 
 
 def builtin_names() -> list[str]:
@@ -38,7 +39,10 @@ def builtin_names() -> list[str]:
 
 
 def resolve_policy(spec: str) -> Path:
-    """The checkpoint file of a policy spec: `builtin:NAME` or a path."""
+    """The checkpoint file of a policy spec: `builtin:NAME`, `builtin` (= builtin:emac-16,
+    the default of mission files) or a path."""
+    if spec == "builtin":
+        spec = DEFAULT_BUILTIN
     if spec.startswith(BUILTIN_PREFIX):
         name = spec[len(BUILTIN_PREFIX) :]
         path = Path(str(resources.files("uavcover.learn") / "builtin" / f"{name}.pt"))
