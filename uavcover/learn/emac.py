@@ -55,6 +55,8 @@ class EmacConfig(RunSettings):
     """weight of the critic loss"""
     max_grad_norm: float = 0.5
     """gradient clipping (global norm)"""
+    normalize_advantages: bool = False
+    """scale each batch's advantages to zero mean, unit variance (the ppo preset turns it on)"""
     anneal_lr: bool = False
     """decay the learning rate linearly to 0 over the episodes (the ppo preset turns it on)"""
     minibatches: int = 4
@@ -92,7 +94,13 @@ class EmacConfig(RunSettings):
     def ppo(**changes: Any) -> EmacConfig:
         """The emac-ppo preset."""
         base = dict(
-            variant="ppo", epochs=4, value_norm=True, agent_state=True, lr=7e-4, anneal_lr=True
+            variant="ppo",
+            epochs=4,
+            value_norm=True,
+            agent_state=True,
+            lr=7e-4,
+            anneal_lr=True,
+            normalize_advantages=True,
         )
         base.update(changes)
         return EmacConfig(**base)
@@ -304,7 +312,7 @@ def _update(actor, critic, optim, params, data, batch, adv, returns, norm, gen, 
     """Mini-batch updates of actor, embeddings and critic on one batch; returns loss stats."""
     total = len(adv)
     ppo = config.variant == "ppo"
-    if ppo:
+    if config.normalize_advantages:
         adv = (adv - adv.mean()) / (adv.std() + 1e-8)
     targets = (returns - norm.mean) / norm.std if config.value_norm else returns
     stats = {"loss/actor": 0.0, "loss/critic": 0.0, "loss/triplet": 0.0, "loss/entropy": 0.0}
