@@ -132,6 +132,7 @@ class CoverageEnv:
             self.history = np.zeros((d + 1, e, self.cells), dtype=np.uint8)
             self.know = np.zeros((e * n, self.cells), dtype=bool)
         self._bins, self._bin_area = far_field_bins(h, w, m)
+        self._inv_area = (1.0 / self._bin_area).astype(np.float32)
         self._sat = np.zeros((e * n if d > 0 else e, h + 1, w + 1), dtype=np.float32)
         self._n_new = np.zeros((e, n), dtype=np.int64)
         self._n_again = np.zeros((e, n), dtype=np.int64)
@@ -484,6 +485,7 @@ class CoverageEnv:
                 self._sat,
                 self._bins,
                 self._bin_area,
+                self._inv_area,
                 self.last_action,
                 self.obs[g.k],
                 kernels.TERRAIN_OF_CODE,

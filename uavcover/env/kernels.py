@@ -169,6 +169,7 @@ def observe(
     sat: np.ndarray,
     bins: np.ndarray,
     bin_area: np.ndarray,
+    inv_area: np.ndarray,
     last_action: np.ndarray,
     out: np.ndarray,
     terrain_of: np.ndarray,
@@ -179,8 +180,9 @@ def observe(
     code: flat padded code maps (terrain); know: flat padded maps whose nonzero cells need
     nothing more, per environment or (know_per_agent) per agent; sat: their summed-area
     tables (maps, h+1, w+1); bins: (4, m) row start, row end, column start, column end of
-    the far-field bins relative to the window corner (r-h, c-w); bin_area: (m*m,) float32
-    cells per bin; terrain_of, done_of: (256,) float32 value of each code.
+    the far-field bins relative to the window corner (r-h, c-w); bin_area, inv_area: (m*m,)
+    float32 cells per bin and its inverse; terrain_of, done_of: (256,) float32 value of
+    each code.
     """
     m = bins.shape[1]
     n = pos.shape[1]
@@ -225,10 +227,11 @@ def observe(
                     inside = (flat_sat[r1 + x1[bb]] - flat_sat[r0 + x1[bb]]) - (
                         flat_sat[r1 + x0[bb]] - flat_sat[r0 + x0[bb]]
                     )
-                    area = bin_area[a * m + bb]
-                    # Off-map cells count as done: (inside + area - in-map area) / area, all
-                    # exact integers in float32, so a fully done bin reads exactly 1.
-                    obs[o] = (inside + (area - rows_in * (x1[bb] - x0[bb]))) / area
+                    q = a * m + bb
+                    # Off-map cells count as done: (inside + area - in-map area) / area. The
+                    # numerator is an exact integer, so min() only trims a rounding ulp.
+                    done = inside + (bin_area[q] - rows_in * (x1[bb] - x0[bb]))
+                    obs[o] = min(done * inv_area[q], np.float32(1.0))
                     o += 1
             for a in range(9):
                 obs[o + a] = 0.0
