@@ -31,17 +31,12 @@ import numpy as np
 
 from uavcover.env import kernels, rng
 from uavcover.env.actions import DELTAS, IS_DIAGONAL, NUM_ACTIONS, STEP_LENGTH, WIND_NEIGHBOURS
+from uavcover.env.codes import BLOCKED, COVERAGE_BITS, FREE_OF_NEED, SEEN, UNSEEN
 from uavcover.env.config import TaskConfig
 from uavcover.env.instances import Instances, MapSpec, generate
+from uavcover.env.moves import collisions
 from uavcover.env.observe import far_field_bins, obs_dim
 from uavcover.errors import ConfigError
-
-# The cell code map: bits 0-1 hold the coverage state, bit 2 says the cell cannot be entered.
-UNSEEN = 0  # needs coverage, not seen yet
-SEEN = 1  # seen by some agent
-FREE_OF_NEED = 2  # needs no coverage (outside the area, off-map, out of every sensor's reach)
-COVERAGE_BITS = 3
-BLOCKED = 4  # obstacle, outside the area, or off-map
 
 
 @dataclass(frozen=True)
@@ -362,33 +357,7 @@ class CoverageEnv:
 
     def _collisions(self, a: np.ndarray) -> np.ndarray:
         """(E, n) bool: which of the chosen moves a collide (see the module docstring)."""
-        moving = a != 0
-        if not moving.any():
-            return np.zeros_like(moving)
-        code = self.code.reshape(-1)
-        here = self._base + self.flat
-        tgt = here + self._move_off[a]
-        hit = (code[tgt] & BLOCKED).astype(bool) | self.occ.reshape(-1)[tgt]
-        diag = IS_DIAGONAL[a]
-        if diag.any():
-            side = code[here + DELTAS[a, 0] * self.wp] | code[here + DELTAS[a, 1]]
-            hit |= diag & (side & BLOCKED).astype(bool)
-        if self.n > 1:
-            # Same target, or same midpoint (swaps and crossing diagonals), among movers.
-            d = DELTAS[a]
-            p = self.pad
-            mid = (
-                (2 * (self.pos[..., 0] + p) + d[..., 0]) * (2 * self.wp)
-                + 2 * (self.pos[..., 1] + p)
-                + d[..., 1]
-            )
-            mid_keys = 4 * self._base + mid + self.num_envs * self.cells  # after every target
-            dup = _duplicated(np.concatenate([tgt[moving], mid_keys[moving]]))
-            m = int(moving.sum())
-            clash = np.zeros_like(moving)
-            clash[moving] = dup[:m] | dup[m:]
-            hit |= clash
-        return hit & moving
+        return collisions(self.code, self.occ, self.flat, self.pos, a, self.wp, self.pad)
 
     def _sense(self, sensing: np.ndarray, reward: bool = False) -> None:
         """Mark the footprints of sensing agents (E, n) seen; individual rewards and metrics."""
@@ -491,16 +460,3 @@ class CoverageEnv:
                 kernels.TERRAIN_OF_CODE,
                 kernels.DONE_OF_CODE,
             )
-
-
-def _duplicated(keys: np.ndarray) -> np.ndarray:
-    """Bool mask (len(keys),): True where the key occurs more than once."""
-    order = np.argsort(keys, kind="stable")
-    sk = keys[order]
-    eq = sk[1:] == sk[:-1]
-    dup_sorted = np.zeros(len(keys), dtype=bool)
-    dup_sorted[1:] |= eq
-    dup_sorted[:-1] |= eq
-    out = np.empty_like(dup_sorted)
-    out[order] = dup_sorted
-    return out
