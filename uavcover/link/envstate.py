@@ -52,8 +52,13 @@ def flight_env(
     cells: list[tuple[int, int]],
     covered: np.ndarray,
     max_steps: int,
+    last_actions: list[int] | None = None,
 ) -> CoverageEnv:
-    """An env (E = 1) with agents on `cells` (made distinct and free) and `covered` seen."""
+    """An env (E = 1) with agents on `cells` (made distinct and free) and `covered` seen.
+
+    last_actions: (n,) the move each agent is making (0..8; it is part of the learned
+    policies' observation), default no-move.
+    """
     config = replace(
         base, agents=len(sensors), sensors=tuple(sensors), max_steps=max_steps, dropout_prob=0.0
     )
@@ -68,5 +73,8 @@ def flight_env(
         g[newly] = (g[newly] & ~np.uint8(COVERAGE_BITS)) | np.uint8(SEEN)
         env.remaining[0] -= int(newly.sum())
         env.done[0] = env.remaining[0] <= 0
+    if last_actions is not None:
+        env.last_action[0] = np.asarray(last_actions, dtype=np.int64)
+    if newly.any() or last_actions is not None:
         env._observe()
     return env

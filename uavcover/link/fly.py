@@ -58,6 +58,7 @@ from uavcover.mission.site import Site, build_site
 
 M = mavlink
 _TICK_S = 0.02
+_ACTION_OF = {(int(d[0]), int(d[1])): a for a, d in enumerate(DELTAS)}
 #: A reactive vehicle is at its target cell within this many cells of the centre.
 REACHED_CELLS = 0.4
 
@@ -505,6 +506,7 @@ class Flight:
         env = flight_env(
             self.config, self.site, [self.site.sensors[v.index] for v in alive], cells,
             self.tracker.covered, self.mission.max_steps,
+            [_ACTION_OF.get(v.heading, 0) for v in alive],
         )  # fmt: skip
         if env.done.all():
             return
