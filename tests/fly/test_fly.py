@@ -135,3 +135,17 @@ def test_ctrl_c_sends_every_vehicle_home_and_finishes_the_log(tmp_path):
     summary = json.loads(res.output)
     assert summary["flight"]["interrupted"] is True
     assert summary["flight"]["end_reason"] == "interrupted (Ctrl-C)"
+
+
+def test_fly_on_connect_urls(tmp_path):
+    from sim import PortPlan, SimConfig, Simulator
+
+    config = SimConfig(vehicles=2, speedup=20, ports=PortPlan.ephemeral(),
+                       home_lat_deg=47.39775, home_lon_deg=8.54565)  # fmt: skip
+    with Simulator(config) as s:
+        urls = [x for e in s.endpoints for x in ("--connect", e.url)]
+        out = tmp_path / "run"
+        res = runner.invoke(app, ["fly", TINY, *urls, "--out", str(out), "--json"])
+    assert res.exit_code == 0, res.output
+    o = json.loads(res.output.strip().splitlines()[-1])
+    assert o["completed"] and not o["losses"]
