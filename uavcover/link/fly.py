@@ -54,6 +54,7 @@ from uavcover.link.telemetry import VehicleState
 from uavcover.mission.items import VehicleMission, build_items
 from uavcover.mission.load import Mission
 from uavcover.mission.plan import default_planner_factory, plan_mission, task_config
+from uavcover.mission.safety import check_missions
 from uavcover.mission.site import Site, build_site
 
 M = mavlink
@@ -466,9 +467,19 @@ class Flight:
             items, cells = build_items(
                 path, self.site.grid, launch, self.mission.altitude_m, self.mission.speed_m_s
             )
-            v.items = items
             missions.append(VehicleMission(v.vehicle_id, v.sysid, items, cells, launch))
-        self.log.plans({f"{self.planner_name}-replan-{self.result.replans}": missions})
+        name = f"{self.planner_name}-replan-{self.result.replans}"
+        try:  # a re-plan meets the same safety check as the plan before it is uploaded
+            check_missions(
+                name, missions, self.site, episodes.trail[0], episodes.trail_active[0],
+                self.mission.min_altitude_m, self.mission.max_altitude_m, self.mission.max_items,
+            )  # fmt: skip
+        except MissionError as err:
+            self.log.say(f"re-plan {self.result.replans} not uploaded: {err}", "error")
+            return
+        for v, m in zip(alive, missions, strict=True):
+            v.items = m.items
+        self.log.plans({name: missions})
         self._each(self._upload_and_start, alive)
 
     # -- reactive ------------------------------------------------------------------------
