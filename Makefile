@@ -18,9 +18,9 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# The main job: plan the example mission (comparison table, missions, map, log), then fly
+# it on the built-in simulator at 40x with the mission's wind (coverage, MCAP log path).
 demo: $(STAMP)
-	$(BIN)/uavcover bench env --envs 64
-	$(BIN)/uavcover eval --planner random --trials 20 --plot logs/demo-paths.png
 	$(BIN)/uavcover plan missions/example.yaml
 	$(BIN)/uavcover fly missions/example.yaml --sim --speedup 40
 

@@ -19,7 +19,7 @@ team:
   - id: mapper-1
     sensor: {hfov_deg: 100}  # 143 m footprint: 7 x 7 cells
     launch: [47.3733, 8.5425]
-planners: [nrl, frontier, lawnmower]
+planners: [emac, nrl, frontier, lawnmower]   # the first is flown; all are planned and logged
 policy: builtin
 max_steps: 400
 factors:

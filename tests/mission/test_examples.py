@@ -90,14 +90,24 @@ def test_a_failed_safety_check_writes_nothing(small_file: Path, tmp_path: Path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mission.yaml"]
 
 
-def test_emac_is_refused_until_the_learned_policy_exists(small_file: Path, tmp_path: Path):
+def test_emac_plans_with_the_builtin_policy(small_file: Path, tmp_path: Path):
+    out = tmp_path / "o"
+    result = CliRunner().invoke(
+        app, ["plan", str(small_file), "--out", str(out), "--planner", "emac"]
+    )
+    assert result.exit_code == 0, result.output
+    assert "emac" in result.output
+    assert list(out.glob("*.plan")) and list(out.glob("*.waypoints"))
+
+
+def test_a_missing_policy_checkpoint_is_a_one_line_error(small_file: Path, tmp_path: Path):
+    small_file.write_text(small_file.read_text() + "policy: no-such-policy.pt\n")
     result = CliRunner().invoke(
         app, ["plan", str(small_file), "--out", str(tmp_path / "o"), "--planner", "emac"]
     )
-    if result.exit_code == 0:
-        pytest.skip("the learned planner is available")
     assert result.exit_code == 2
-    assert "emac" in result.output and "planners: [nrl]" in result.output
+    assert "policy:" in result.output and "no-such-policy.pt" in result.output
+    assert len(result.output.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
 
 
