@@ -117,16 +117,18 @@ def test_ctrl_c_sends_every_vehicle_home_and_finishes_the_log(tmp_path):
     import time
 
     out = tmp_path / "run"
+    # At 4x the tiny flight lasts about 30 s of wall time; Ctrl-C comes 3 s after the log
+    # appears, long before the end, however slow the start (imports, compiling) was.
     proc = subprocess.Popen(
-        [sys.executable, "-m", "uavcover.cli", "fly", TINY, "--sim", "--speedup", "10",
+        [sys.executable, "-m", "uavcover.cli", "fly", TINY, "--sim", "--speedup", "4",
          "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
     log = out / "flight.mcap"
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not (log.exists() and log.stat().st_size > 20_000):
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and not log.exists():
         time.sleep(0.2)
-    time.sleep(1.0)
+    time.sleep(3.0)
     proc.send_signal(signal.SIGINT)
     output, _ = proc.communicate(timeout=60)
     assert proc.returncode == 130, output
