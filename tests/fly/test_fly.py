@@ -123,6 +123,9 @@ def test_ctrl_c_sends_every_vehicle_home_and_finishes_the_log(tmp_path):
         [sys.executable, "-m", "uavcover.cli", "fly", TINY, "--sim", "--speedup", "4",
          "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        # A runner started in the background ignores SIGINT, and children inherit that:
+        # give the flight the default disposition a terminal's Ctrl-C would meet.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )  # fmt: skip
     log = out / "flight.mcap"
     deadline = time.monotonic() + 90

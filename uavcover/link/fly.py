@@ -178,6 +178,18 @@ class Flight:
             [tuple(c) for c in self.site.starts], np.zeros(self.site.grid.shape, bool), 1,
         )  # fmt: skip
         self.tracker = CoverageTracker(mission, self.site, env.needed_map()[0])
+        if self._planner is not None:
+            # Decisions before any vehicle flies (the whole team, and a team of one as after
+            # losses): compiled code (numba) is built now, not in the air, where a pause of
+            # seconds is a vehicle that stops progressing.
+            for team in {len(self.site.starts), 1}:
+                warm = flight_env(
+                    self.config, self.site, list(self.site.sensors)[:team],
+                    [tuple(c) for c in self.site.starts][:team],
+                    np.zeros(self.site.grid.shape, bool), 1,
+                )  # fmt: skip
+                self._planner.reset(warm)
+                self._planner(warm)
         self.links: list[Link] = []
         self.vehicles: list[_Vehicle] = []
 
