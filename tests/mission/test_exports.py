@@ -164,8 +164,7 @@ def test_safety_check_names_vehicle_item_and_zone(small):
     free = site.area & ~site.obstacles
     row = np.flatnonzero(free[r])
     left, right = row[row < c], row[row > c]
-    if not len(left) or not len(right):
-        pytest.skip("zone not crossed by a row at this cell size")
+    assert len(left) and len(right), "the fixture's no-fly zone must be crossed by a row"
     path = np.array([[r, cc] for cc in range(left.max(), right.min() + 1)])
     v = mission.team[0]
     items, cells = build_items(path, site.grid, v.launch, mission.altitude_m, mission.speed_m_s)
