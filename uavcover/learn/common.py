@@ -357,7 +357,9 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def set_seed(seed: int) -> torch.Generator:
-    """Seed torch's global RNG (parameter init) and return a generator for sampling."""
-    torch.manual_seed(seed)
-    return torch.Generator().manual_seed(seed)
+def start_run(config: RunSettings) -> torch.Generator:
+    """Set torch's thread count, seed its global RNG (parameter init) and return the
+    generator a run samples with."""
+    torch.set_num_threads(config.torch_threads)
+    torch.manual_seed(config.seed)
+    return torch.Generator().manual_seed(config.seed)

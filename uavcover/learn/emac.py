@@ -32,9 +32,9 @@ from uavcover.learn.common import (
     TrainResult,
     discounted_returns,
     greedy_evaluation,
-    set_seed,
+    start_run,
 )
-from uavcover.learn.networks import Critic, EmacActor, scatter_groups
+from uavcover.learn.networks import Critic, EmacActor, choose_actions, scatter_groups
 from uavcover.learn.triplet import sample_triplets, triplet_loss
 
 
@@ -136,13 +136,8 @@ def make_act(
         # one sensor type: its agents are 0..n-1 in order, no scatter needed
         emb = next(iter(embs.values())) if single else scatter_groups(embs, groups, n)
         logits = actor.logits(emb, mask)
-        logp_all = F.log_softmax(logits, dim=-1)
-        if greedy:
-            a = logits.argmax(dim=-1)
-        else:
-            flat = logp_all.exp().reshape(-1, logits.shape[-1])
-            a = torch.multinomial(flat, 1, generator=gen).reshape(logits.shape[:-1])
-        return a, logp_all.gather(-1, a[..., None]).squeeze(-1), logits
+        a, logp = choose_actions(logits, greedy, gen)
+        return a, logp, logits
 
     return act
 
@@ -151,8 +146,7 @@ def train(
     config: EmacConfig, progress: Callable[[dict[str, float]], None] | None = None
 ) -> TrainResult:
     """Train EMAC under `config`; `progress` is called after every batch with its stats."""
-    torch.set_num_threads(config.torch_threads)
-    gen = set_seed(config.seed)
+    gen = start_run(config)
     task = config.task()
     rollout = Rollout(task, config.envs, with_state=True)
     env = rollout.env

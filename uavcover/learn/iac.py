@@ -23,9 +23,9 @@ from uavcover.learn.common import (
     TrainResult,
     discounted_returns,
     greedy_evaluation,
-    set_seed,
+    start_run,
 )
-from uavcover.learn.networks import NEG_INF, PerAgentActorCritic
+from uavcover.learn.networks import NEG_INF, PerAgentActorCritic, choose_actions
 
 
 @dataclass(frozen=True)
@@ -65,14 +65,8 @@ def make_act(nets: PerAgentActorCritic, slots: list[tuple[int, int]], gen: torch
             [nets.actors[i](obs[k][:, s]) for i, (k, s) in enumerate(slots)], dim=1
         )
         logits = torch.where(mask, logits, torch.full_like(logits, NEG_INF))
-        logp_all = F.log_softmax(logits, dim=-1)
-        if greedy:
-            a = logits.argmax(-1)
-        else:
-            a = torch.multinomial(logp_all.exp().reshape(-1, 9), 1, generator=gen).reshape(
-                logits.shape[:-1]
-            )
-        return a, logp_all.gather(-1, a[..., None]).squeeze(-1), logits
+        a, logp = choose_actions(logits, greedy, gen)
+        return a, logp, logits
 
     return act
 
@@ -81,8 +75,7 @@ def train(
     config: IacConfig, progress: Callable[[dict[str, float]], None] | None = None
 ) -> TrainResult:
     """Train IAC under `config`."""
-    torch.set_num_threads(config.torch_threads)
-    gen = set_seed(config.seed)
+    gen = start_run(config)
     task = config.task()
     rollout = Rollout(task, config.envs, with_state=False)
     slots = agent_slots(rollout.groups, task.agents)

@@ -23,7 +23,7 @@ from uavcover.learn.common import (
     RunSettings,
     TrainResult,
     greedy_evaluation,
-    set_seed,
+    start_run,
 )
 from uavcover.learn.iac import agent_slots
 from uavcover.learn.networks import NEG_INF, PerAgentQ
@@ -109,8 +109,7 @@ def train(
     config: IqlConfig, progress: Callable[[dict[str, float]], None] | None = None
 ) -> TrainResult:
     """Train IQL under `config`."""
-    torch.set_num_threads(config.torch_threads)
-    gen = set_seed(config.seed)
+    gen = start_run(config)
     rng = np.random.default_rng(config.seed)
     task = config.task()
     rollout = Rollout(task, config.envs, with_state=False)

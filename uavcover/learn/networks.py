@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from uavcover.env.actions import NUM_ACTIONS
@@ -109,6 +110,20 @@ class PerAgentQ(nn.Module):
     def __init__(self, obs_dims: list[int], hidden: int = 128) -> None:
         super().__init__()
         self.q = nn.ModuleList([mlp([d, hidden, hidden, NUM_ACTIONS], 1.0) for d in obs_dims])
+
+
+def choose_actions(
+    logits: torch.Tensor, greedy: bool, generator: torch.Generator
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Actions (...) and their log-probabilities from masked logits (..., 9): the argmax
+    when greedy, else one draw from the softmax."""
+    logp_all = F.log_softmax(logits, dim=-1)
+    if greedy:
+        a = logits.argmax(dim=-1)
+    else:
+        flat = logp_all.exp().reshape(-1, logits.shape[-1])
+        a = torch.multinomial(flat, 1, generator=generator).reshape(logits.shape[:-1])
+    return a, logp_all.gather(-1, a[..., None]).squeeze(-1)
 
 
 def scatter_groups(
