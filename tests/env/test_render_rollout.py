@@ -50,3 +50,17 @@ def test_render_rgb_and_png(tmp_path) -> None:
         assert tuple(img[r * 10 + 1, c * 10 + 1]) == (60, 60, 60)
     path = save_png(env, tmp_path / "paths.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_mark_seen_adds_outside_coverage_and_refreshes_observations() -> None:
+    cfg = TaskConfig(size=(3, 10), agents=1, sensors=(3,), obstacle_density=0.0, max_steps=20)
+    env = CoverageEnv(cfg, 1, MapSpec(starts=np.array([[1, 0]])))
+    env.reset(0)
+    seen = np.zeros((1, 3, 10), dtype=bool)
+    seen[0, :, 5:] = True
+    env.mark_seen(seen, last_action=np.array([[3]]))
+    assert env.remaining[0] == 30 - 6 - 15 and not env.done[0]
+    assert env.seen_map()[0, :, 5:].all() and env.last_action[0, 0] == 3
+    assert env.obs[3][0, 0, -9:].argmax() == 3  # observation refreshed
+    env.mark_seen(np.ones((1, 3, 10), dtype=bool))
+    assert env.remaining[0] == 0 and env.done[0]

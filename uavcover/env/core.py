@@ -243,6 +243,24 @@ class CoverageEnv:
         self._observe()
         return StepResult(self.obs, self.rewards, self.done, self.active)
 
+    def mark_seen(self, seen: np.ndarray, last_action: np.ndarray | None = None) -> None:
+        """Set state observed elsewhere (e.g. a real flight) and refresh the observations.
+
+        seen: (E, H, W) bool cells already covered (added to the team's coverage; the
+        episode of an environment left with nothing to see ends). last_action: (E, n)
+        moves the agents are making (0..8), part of the observation.
+        """
+        grid = self._grid()  # a view into self.code
+        newly = ((grid & COVERAGE_BITS) == UNSEEN) & np.asarray(seen, dtype=bool)
+        if newly.any():
+            grid[newly] = (grid[newly] & ~np.uint8(COVERAGE_BITS)) | np.uint8(SEEN)
+            self.remaining -= newly.reshape(self.num_envs, -1).sum(axis=1)
+            self.done |= self.remaining <= 0
+        if last_action is not None:
+            self.last_action[:] = np.asarray(last_action, dtype=np.int64)
+        if newly.any() or last_action is not None:
+            self._observe()
+
     def action_mask(self) -> np.ndarray:
         """(E, n, 9) bool: moves that are not certain collisions; stay is always allowed.
 

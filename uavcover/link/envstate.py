@@ -18,7 +18,6 @@ from dataclasses import replace
 import numpy as np
 
 from uavcover.env import CoverageEnv, MapSpec, TaskConfig
-from uavcover.env.core import COVERAGE_BITS, SEEN, UNSEEN
 from uavcover.mission.site import Site
 
 
@@ -65,16 +64,5 @@ def flight_env(
     starts = start_cells(site, cells)
     env = CoverageEnv(config, num_envs=1, map_spec=MapSpec(site.area, site.obstacles, starts))
     env.reset(0)
-    grid = env._grid()  # a view into env.code
-    cov = grid & COVERAGE_BITS
-    newly = (cov[0] == UNSEEN) & covered
-    if newly.any():
-        g = grid[0]
-        g[newly] = (g[newly] & ~np.uint8(COVERAGE_BITS)) | np.uint8(SEEN)
-        env.remaining[0] -= int(newly.sum())
-        env.done[0] = env.remaining[0] <= 0
-    if last_actions is not None:
-        env.last_action[0] = np.asarray(last_actions, dtype=np.int64)
-    if newly.any() or last_actions is not None:
-        env._observe()
+    env.mark_seen(covered[None], None if last_actions is None else np.asarray(last_actions)[None])
     return env
