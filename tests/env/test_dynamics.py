@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavcover.env import CoverageEnv, MapSpec, TaskConfig
+from uavcover.env import CoverageEnv, MapSpec, RewardWeights, TaskConfig
 from uavcover.env.actions import DELTAS, action_from_delta
 
 E, N, S, W_, NE, SE = 3, 1, 5, 7, 2, 4  # action indices used below
@@ -203,6 +203,18 @@ def test_timeout_counts_as_max_steps_and_revisit_penalty() -> None:
     for _ in range(3):
         out = env.step(np.array([[0]]))
     assert out.done[0] and env.completion_step[0] == 4 and env.coverage()[0] < 1
+
+
+def test_step_cost_is_charged_every_step_until_the_area_is_covered() -> None:
+    cfg, spec = _open(size=(3, 6), starts=((1, 1),), sensors=(3,))
+    cfg = cfg.with_(rewards=RewardWeights(step_cost=0.1))
+    env = CoverageEnv(cfg, 1, spec)
+    env.reset(0)
+    out = env.step(np.array([[E]]))
+    assert out.rewards[0, 0] == pytest.approx(3 / 9 + 0.05 - 0.1)
+    env.step(np.array([[E]]))
+    out = env.step(np.array([[E]]))  # the step that completes the area is not charged
+    assert out.done[0] and out.rewards[0, 0] == pytest.approx(1 + 0.05 + 1)
 
 
 def test_metrics_path_length_and_redundancy() -> None:

@@ -35,6 +35,9 @@ class RewardWeights:
     individual_progress: not one of the paper's five terms (0 by default): individual reward
                times (cells this agent newly saw) / (cells that need coverage), a per-agent
                share of the progress signal for variants that want sharper credit.
+    step_cost: not one of the paper's five terms (0 by default): team penalty (subtracted)
+               every step the area is not yet covered, so that the return counts the steps
+               to completion directly.
     """
 
     terminal: float = 1.0
@@ -43,6 +46,7 @@ class RewardWeights:
     revisit: float = 0.05
     collision: float = 0.5
     individual_progress: float = 0.0
+    step_cost: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -237,6 +237,8 @@ class CoverageEnv:
         finished = live_env & (self.remaining == 0)
         self.rewards += (cfg.rewards.progress * team_gain)[:, None] * acting
         self.rewards += cfg.rewards.terminal * finished[:, None] * acting
+        if cfg.rewards.step_cost:
+            self.rewards -= cfg.rewards.step_cost * (acting & ~finished[:, None])
         self.completion_step[finished] = t
         self._record()
         self.done |= finished | ~self.active.any(axis=1) | (t >= cfg.max_steps)
