@@ -79,3 +79,22 @@ def test_masked_logits_and_critic_shapes() -> None:
     assert critic.cell.weight.grad is not None
     plain = Critic(769, 16)
     assert plain(torch.rand(6, 769)).shape == (6,)
+
+
+def test_far_flags_mark_bins_that_still_hold_a_cell_to_cover() -> None:
+    from uavcover.learn.networks import far_field_slices
+
+    slices = far_field_slices([7], near_field=11, far_field=8)
+    lo, hi = slices[7]
+    assert (lo, hi) == (49 + 121, 49 + 121 + 64)
+    torch.manual_seed(0)
+    actor = EmacActor({7: 243}, 8, 8, far_fields=slices)
+    assert actor.embed["7"][0].in_features == 243 + 64
+    x = torch.ones((2, 243))
+    x[1, lo + 5] = 15 / 16  # one unseen cell in bin 5
+    lin = actor.embed["7"][0]
+    flags = torch.zeros((2, 64))
+    flags[1, 5] = 1.0
+    want = torch.relu(lin(torch.cat([x, flags], dim=-1)))
+    torch.testing.assert_close(actor.embed_one(7, x), want)
+    assert not torch.equal(actor.embed_one(7, x)[0], actor.embed_one(7, x)[1])

@@ -34,6 +34,7 @@ RUNS = {
     "emac": lambda: emac.train(emac.EmacConfig(episodes=2880, envs=16, seed=0, **TINY)),
     "emac-ppo": lambda: emac.train(emac.EmacConfig.ppo(episodes=640, envs=32, seed=0, **TINY)),
     "iac": lambda: iac.train(iac.IacConfig(episodes=1920, envs=16, lr=1e-3, seed=0, **TINY)),
+    "iac-ppo": lambda: iac.train(iac.IacConfig.ppo(episodes=640, envs=32, seed=0, **TINY)),
     "iql": lambda: iql.train(iql.IqlConfig(episodes=320, envs=32, seed=0, **TINY)),
 }
 

@@ -20,6 +20,7 @@ import torch
 from uavcover.env.config import RewardWeights, TaskConfig
 from uavcover.env.core import CoverageEnv
 from uavcover.env.rollout import run_episodes
+from uavcover.env.teammates import teammate_dim, teammate_view
 from uavcover.errors import ConfigError
 from uavcover.learn.shield import shielded_actions
 
@@ -49,6 +50,9 @@ class RunSettings:
     """training-time per-step dropout probability"""
     rewards: RewardWeights = field(default_factory=RewardWeights)
     """reward weights of the training task"""
+    teammates: bool = False
+    """the policy also sees where its teammates are (`uavcover.env.teammates`; not in the
+    paper, whose agents see each other only through the shared visit history)"""
     # budget
     episodes: int = 15_000
     """training episodes (the paper trains 15,000)"""
@@ -142,16 +146,36 @@ class Batch:
         return int(self.valid.sum())
 
 
+def policy_obs_dims(env: CoverageEnv, teammates: bool) -> dict[int, int]:
+    """k -> length of a policy input vector (`policy_obs`)."""
+    extra = teammate_dim(env.config.near_field, env.config.far_field) if teammates else 0
+    return {g.k: g.obs_dim + extra for g in env.groups}
+
+
+def policy_obs(env: CoverageEnv, teammates: bool) -> dict[int, np.ndarray]:
+    """What a learned policy reads: k -> (E, n_k, L_k) float32, the env's observations,
+    followed by each agent's teammate view when `teammates`."""
+    if not teammates:
+        return env.obs
+    view = teammate_view(env)
+    return {g.k: np.concatenate([env.obs[g.k], view[:, g.agents]], axis=-1) for g in env.groups}
+
+
 class Rollout:
     """Runs E training environments and stores their episodes (storage allocated once)."""
 
-    def __init__(self, task: TaskConfig, envs: int, with_state: bool) -> None:
+    def __init__(
+        self, task: TaskConfig, envs: int, with_state: bool, teammates: bool = False
+    ) -> None:
         self.env = CoverageEnv(task, envs)
         self.task = task
+        self.teammates = teammates
         t, e, n = task.max_steps, envs, task.agents
         self.groups = [(g.k, g.agents) for g in self.env.groups]
+        self.obs_dims = policy_obs_dims(self.env, teammates)
         self.obs = {
-            g.k: np.zeros((t, e, len(g.agents), g.obs_dim), np.float32) for g in self.env.groups
+            g.k: np.zeros((t, e, len(g.agents), self.obs_dims[g.k]), np.float32)
+            for g in self.env.groups
         }
         self.mask = np.zeros((t, e, n, 9), bool)
         self.actions = np.zeros((t, e, n), np.int64)
@@ -166,7 +190,7 @@ class Rollout:
     def collect(self, act: ActFn, seed: int) -> Batch:
         """Reset with seeds seed..seed+E-1 and step until every episode is over."""
         env = self.env
-        out = env.reset(seed)
+        env.reset(seed)
         steps = 0
         self.valid[:] = False
         self.rewards[:] = 0
@@ -174,14 +198,15 @@ class Rollout:
             t = steps
             live = env.active & ~env.done[:, None]
             mask = moves_first(env.action_mask())
-            for k, arr in out.obs.items():
+            obs = policy_obs(env, self.teammates)
+            for k, arr in obs.items():
                 self.obs[k][t] = arr
             self.mask[t] = mask
             if self.with_state:
                 self.state[t] = env.state()
             self.pos_flat[t] = env.pos[..., 0] * env.w + env.pos[..., 1]
             with torch.no_grad():
-                obs_t = {k: torch.from_numpy(v) for k, v in out.obs.items()}
+                obs_t = {k: torch.from_numpy(v) for k, v in obs.items()}
                 a, logp, _ = act(obs_t, torch.from_numpy(mask), False)
             a_np = a.numpy()
             self.actions[t] = a_np
@@ -229,8 +254,46 @@ def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
     return out
 
 
+def gae(
+    rewards: np.ndarray, valid: np.ndarray, values: np.ndarray, gamma: float, lam: float
+) -> np.ndarray:
+    """GAE(lambda) advantages (T, E, n) from rewards, valid and values (T, E, n); an agent's
+    episode ends where it stops being valid (nothing is bootstrapped past it)."""
+    t_len, e_len, n = valid.shape
+    v = np.zeros((t_len + 1, e_len, n), np.float32)
+    v[:t_len] = values * valid
+    nxt = np.zeros_like(valid)
+    nxt[:-1] = valid[1:]
+    adv = np.zeros((t_len, e_len, n), np.float32)
+    last = np.zeros((e_len, n), np.float32)
+    for t in range(t_len - 1, -1, -1):
+        cont = nxt[t].astype(np.float32)  # the agent acts again at t+1
+        delta = rewards[t] + gamma * v[t + 1] * cont - v[t]
+        last = delta + gamma * lam * cont * last
+        adv[t] = last * valid[t]
+    return adv
+
+
+class RunningNorm:
+    """Running mean and variance of value targets (Welford over batches)."""
+
+    def __init__(self) -> None:
+        self.mean, self.var, self.count = 0.0, 1.0, 1e-4
+
+    def update(self, x: torch.Tensor) -> None:
+        m, v, n = float(x.mean()), float(x.var(unbiased=False)), x.numel()
+        delta, total = m - self.mean, self.count + n
+        self.mean += delta * n / total
+        self.var = (self.var * self.count + v * n + delta**2 * self.count * n / total) / total
+        self.count = total
+
+    @property
+    def std(self) -> float:
+        return max(self.var, 1e-8) ** 0.5
+
+
 def greedy_evaluation(
-    act: ActFn, task: TaskConfig, episodes: int, seed: int
+    act: ActFn, task: TaskConfig, episodes: int, seed: int, teammates: bool = False
 ) -> tuple[float, float]:
     """Mean completion time and coverage of `episodes` greedy episodes under the paper's
     evaluation rule (collisions deactivate), seeds seed..seed+episodes-1, with the
@@ -239,7 +302,7 @@ def greedy_evaluation(
     env = CoverageEnv(eval_task, episodes)
 
     def policy(e: CoverageEnv) -> np.ndarray:
-        obs = {g.k: torch.from_numpy(e.obs[g.k]) for g in e.groups}
+        obs = {k: torch.from_numpy(v) for k, v in policy_obs(e, teammates).items()}
         with torch.no_grad():
             _, _, scores = act(obs, torch.from_numpy(moves_first(e.action_mask())), True)
         return shielded_actions(e, scores)
@@ -355,6 +418,14 @@ def _plain(value: Any) -> Any:
     if isinstance(value, (Path, str)):
         return str(value)  # also str subclasses such as torch's TorchVersion
     return value
+
+
+def clip_each(modules: list[torch.nn.Module], max_norm: float) -> None:
+    """Clip the gradient norm of each module on its own (MAPPO clips actor and critic
+    apart): under one global norm, a critic regressing unnormalized returns has the
+    larger gradient and clipping shrinks the actor's step to almost nothing."""
+    for module in modules:
+        torch.nn.utils.clip_grad_norm_(module.parameters(), max_norm)
 
 
 def start_run(config: RunSettings) -> torch.Generator:

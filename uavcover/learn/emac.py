@@ -9,7 +9,10 @@ pass of mini-batch updates at the end of each batch of episodes.
 The stronger variant (`variant="ppo"`, named `emac-ppo`) keeps the architecture and the
 triplet loss and adds what MAPPO found to matter (shared/references/rl.md, section 3):
 GAE(lambda) advantages, PPO's clipped surrogate over a few epochs, value normalization,
-and an agent-specific global state for the critic (the state plus the agent's own cell).
+and an agent-specific global state for the critic (the state plus the agent's own cell);
+and two inputs the paper's agents do not have, each of which took the greedy completion
+time down on the default task (docs/learning.md): per far-field bin a flag "still holds a
+cell to cover" (`far_flags`), and where the teammates are (`teammates`).
 """
 
 from __future__ import annotations
@@ -28,13 +31,22 @@ from uavcover.learn.common import (
     Batch,
     Curve,
     Rollout,
+    RunningNorm,
     RunSettings,
     TrainResult,
+    clip_each,
     discounted_returns,
+    gae,
     greedy_evaluation,
     start_run,
 )
-from uavcover.learn.networks import Critic, EmacActor, choose_actions, scatter_groups
+from uavcover.learn.networks import (
+    Critic,
+    EmacActor,
+    choose_actions,
+    far_field_slices,
+    scatter_groups,
+)
 from uavcover.learn.triplet import sample_triplets, triplet_loss
 
 
@@ -54,7 +66,7 @@ class EmacConfig(RunSettings):
     value_coef: float = 0.5
     """weight of the critic loss"""
     max_grad_norm: float = 0.5
-    """gradient clipping (global norm)"""
+    """gradient clipping: the norm of the actor's (with the embeddings) and of the critic's"""
     normalize_advantages: bool = False
     """scale each batch's advantages to zero mean, unit variance (the ppo preset turns it on)"""
     anneal_lr: bool = False
@@ -78,6 +90,9 @@ class EmacConfig(RunSettings):
     """actor hidden width"""
     critic_hidden: int = 128
     """critic hidden width"""
+    far_flags: bool = False
+    """the embeddings also read one flag per far-field bin: "still holds a cell to cover"
+    (derived from the observation; `networks.EmacActor`). False: the paper's input"""
     # triplet loss (Sermanet et al. 2018 defaults where the paper is silent)
     triplet_coef: float = 0.01
     """weight of the triplet loss in the total loss"""
@@ -92,9 +107,11 @@ class EmacConfig(RunSettings):
 
     @staticmethod
     def ppo(**changes: Any) -> EmacConfig:
-        """The emac-ppo preset."""
+        """The emac-ppo preset (its settings are the ones this returns)."""
         base = dict(
             variant="ppo",
+            far_flags=True,
+            teammates=True,
             epochs=4,
             value_norm=True,
             agent_state=True,
@@ -104,24 +121,6 @@ class EmacConfig(RunSettings):
         )
         base.update(changes)
         return EmacConfig(**base)
-
-
-class RunningNorm:
-    """Running mean and variance of value targets (Welford over batches)."""
-
-    def __init__(self) -> None:
-        self.mean, self.var, self.count = 0.0, 1.0, 1e-4
-
-    def update(self, x: torch.Tensor) -> None:
-        m, v, n = float(x.mean()), float(x.var(unbiased=False)), x.numel()
-        delta, total = m - self.mean, self.count + n
-        self.mean += delta * n / total
-        self.var = (self.var * self.count + v * n + delta**2 * self.count * n / total) / total
-        self.count = total
-
-    @property
-    def std(self) -> float:
-        return max(self.var, 1e-8) ** 0.5
 
 
 def make_act(
@@ -148,16 +147,21 @@ def train(
     """Train EMAC under `config`; `progress` is called after every batch with its stats."""
     gen = start_run(config)
     task = config.task()
-    rollout = Rollout(task, config.envs, with_state=True)
+    rollout = Rollout(task, config.envs, with_state=True, teammates=config.teammates)
     env = rollout.env
     groups = rollout.groups
     n, hw = task.agents, task.height * task.width
-    actor = EmacActor({g.k: g.obs_dim for g in env.groups}, config.embed_dim, config.hidden)
+    far = (
+        far_field_slices([g.k for g in env.groups], task.near_field, task.far_field)
+        if config.far_flags
+        else None
+    )
+    actor = EmacActor(rollout.obs_dims, config.embed_dim, config.hidden, far_fields=far)
     critic = Critic(
         env.state_dim, config.critic_hidden, agent_cells=hw if config.agent_state else 0
     )
     params = list(actor.parameters()) + list(critic.parameters())
-    optim = torch.optim.Adam(params, lr=config.lr, eps=1e-5)
+    optim = torch.optim.Adam(params, lr=config.lr, eps=1e-5)  # one optimizer, clipped apart
     act = make_act(actor, groups, n, gen)
     norm = RunningNorm()
     curve = Curve()
@@ -170,7 +174,9 @@ def train(
             break
         # evaluate (the paper's curve: greedy episodes every eval_every training episodes)
         if episodes >= next_eval:
-            comp, cov = greedy_evaluation(act, task, config.eval_episodes, seed=10_000_000)
+            comp, cov = greedy_evaluation(
+                act, task, config.eval_episodes, seed=10_000_000, teammates=config.teammates
+            )
             curve.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
             next_eval += config.eval_every
 
@@ -198,9 +204,7 @@ def train(
             adv, returns = _gae(batch, data, values, config)
         if config.value_norm:
             norm.update(returns)
-        stats = _update(
-            actor, critic, optim, params, data, batch, adv, returns, norm, gen, config, hw
-        )
+        stats = _update(actor, critic, optim, data, batch, adv, returns, norm, gen, config)
 
         # log
         stats.update(
@@ -212,7 +216,9 @@ def train(
         )
         if progress is not None:
             progress(stats)
-    comp, cov = greedy_evaluation(act, task, config.eval_episodes, seed=10_000_000)
+    comp, cov = greedy_evaluation(
+        act, task, config.eval_episodes, seed=10_000_000, teammates=config.teammates
+    )
     curve.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
     nets = {"actor": actor, "critic": critic}
     wall_s = time.perf_counter() - start
@@ -256,21 +262,12 @@ def _values(critic: Critic, data: dict[str, Any], batch: Batch, sel: np.ndarray 
 
 
 def _gae(batch: Batch, data: dict[str, Any], values: torch.Tensor, config: EmacConfig):
-    """GAE(lambda) on the (T, E, n) grid; an entry's episode ends where it stops being valid."""
-    t_len, e_len, n = batch.valid.shape
-    v = np.zeros((t_len + 1, e_len, n), np.float32)
-    v[data["t"], data["e"], data["i"]] = values.numpy()
-    valid = batch.valid
-    nxt = np.zeros_like(valid)
-    nxt[:-1] = valid[1:]
-    adv = np.zeros((t_len, e_len, n), np.float32)
-    last = np.zeros((e_len, n), np.float32)
-    for t in range(t_len - 1, -1, -1):
-        cont = nxt[t].astype(np.float32)  # the agent acts again at t+1
-        delta = batch.rewards[t] + config.gamma * v[t + 1] * cont - v[t]
-        last = delta + config.gamma * config.gae_lambda * cont * last
-        adv[t] = last * valid[t]
-    a = torch.from_numpy(adv[data["t"], data["e"], data["i"]])
+    """GAE advantages and returns of the flattened entries."""
+    t, e, i = data["t"], data["e"], data["i"]
+    grid = np.zeros(batch.valid.shape, np.float32)
+    grid[t, e, i] = values.numpy()
+    adv = gae(batch.rewards, batch.valid, grid, config.gamma, config.gae_lambda)
+    a = torch.from_numpy(adv[t, e, i])
     return a, a + values
 
 
@@ -281,8 +278,8 @@ def _embed_entries(actor: EmacActor, data: dict[str, Any], sel: np.ndarray) -> t
     for gi, (k, _) in enumerate(data["groups"]):
         rows = np.flatnonzero(g_of == gi)
         if len(rows):
-            out[torch.from_numpy(rows)] = actor.embed[str(k)](
-                data["obs"][k][data["local"][sel[rows]]]
+            out[torch.from_numpy(rows)] = actor.embed_one(
+                k, data["obs"][k][data["local"][sel[rows]]]
             )
     return out
 
@@ -298,11 +295,11 @@ def _embed_grid(actor: EmacActor, batch: Batch, groups, tei: torch.Tensor) -> to
         rows = np.flatnonzero(slot_of[flat[:, 2]] >= 0)
         if len(rows):
             x = torch.from_numpy(batch.obs[k][flat[rows, 0], flat[rows, 1], slot_of[flat[rows, 2]]])
-            out[torch.from_numpy(rows)] = actor.embed[str(k)](x)
+            out[torch.from_numpy(rows)] = actor.embed_one(k, x)
     return out.reshape(*tei.shape[:-1], actor.embed_dim)
 
 
-def _update(actor, critic, optim, params, data, batch, adv, returns, norm, gen, config, hw):
+def _update(actor, critic, optim, data, batch, adv, returns, norm, gen, config):
     """Mini-batch updates of actor, embeddings and critic on one batch; returns loss stats."""
     total = len(adv)
     ppo = config.variant == "ppo"
@@ -355,7 +352,7 @@ def _update(actor, critic, optim, params, data, batch, adv, returns, norm, gen, 
             )
             optim.zero_grad()
             loss.backward()
-            torch.nn.utils.clip_grad_norm_(params, config.max_grad_norm)
+            clip_each([actor, critic], config.max_grad_norm)
             optim.step()
             stats["loss/actor"] += float(pg.detach())
             stats["loss/critic"] += float(v_loss.detach())

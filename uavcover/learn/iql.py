@@ -112,9 +112,9 @@ def train(
     gen = start_run(config)
     rng = np.random.default_rng(config.seed)
     task = config.task()
-    rollout = Rollout(task, config.envs, with_state=False)
+    rollout = Rollout(task, config.envs, with_state=False, teammates=config.teammates)
     slots = agent_slots(rollout.groups, task.agents)
-    dims = {g.k: g.obs_dim for g in rollout.env.groups}
+    dims = rollout.obs_dims
     nets = PerAgentQ([dims[k] for k, _ in slots], config.hidden)
     target = copy.deepcopy(nets)
     optim = torch.optim.Adam(nets.parameters(), lr=config.lr)
@@ -128,7 +128,9 @@ def train(
         if config.time_limit_s is not None and time.perf_counter() - start > config.time_limit_s:
             break
         if episodes >= next_eval:
-            comp, cov = greedy_evaluation(act, task, config.eval_episodes, seed=10_000_000)
+            comp, cov = greedy_evaluation(
+                act, task, config.eval_episodes, seed=10_000_000, teammates=config.teammates
+            )
             curve.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
             next_eval += config.eval_every
         frac = min(1.0, episodes / max(1.0, config.eps_fraction * config.episodes))
@@ -182,7 +184,9 @@ def train(
                     "wall_s": time.perf_counter() - start,
                 }
             )
-    comp, cov = greedy_evaluation(act, task, config.eval_episodes, seed=10_000_000)
+    comp, cov = greedy_evaluation(
+        act, task, config.eval_episodes, seed=10_000_000, teammates=config.teammates
+    )
     curve.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
     return TrainResult(
         {"nets": nets}, ("nets",), curve, episodes, agent_steps, time.perf_counter() - start, config

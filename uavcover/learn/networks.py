@@ -36,24 +36,45 @@ class EmacActor(nn.Module):
     """Embeddings per sensor type k plus the shared actor.
 
     obs_dims: {k: observation length}; embed_dim d; hidden: actor width.
+    far_fields: {k: (start, end)} of the far-field block in that type's observation, to
+    give the embedding, besides the observation, one flag per far-field bin: 1 where the
+    bin still holds a cell to cover (its "needs nothing" fraction is below 1). The flag is
+    a function of the observation, but a fraction of 15/16 against 16/16 is a faint input
+    for a policy gradient to find, and the last cells of an area sit in such bins.
+    None: the observation alone (the paper).
     """
 
-    def __init__(self, obs_dims: dict[int, int], embed_dim: int = 128, hidden: int = 128) -> None:
+    def __init__(
+        self,
+        obs_dims: dict[int, int],
+        embed_dim: int = 128,
+        hidden: int = 128,
+        far_fields: dict[int, tuple[int, int]] | None = None,
+    ) -> None:
         super().__init__()
         self.obs_dims = dict(obs_dims)
         self.embed_dim = embed_dim
+        self.far_fields = dict(far_fields) if far_fields else {}
+        extra = {k: hi - lo for k, (lo, hi) in self.far_fields.items()}
         # "The embedding network is a fully connected layer" (paper); ReLU keeps it simple.
         self.embed = nn.ModuleDict(
             {
-                str(k): nn.Sequential(nn.Linear(dim, embed_dim), nn.ReLU())
+                str(k): nn.Sequential(nn.Linear(dim + extra.get(k, 0), embed_dim), nn.ReLU())
                 for k, dim in obs_dims.items()
             }
         )
         self.actor = mlp([embed_dim, hidden, hidden, NUM_ACTIONS], out_gain=0.01)
 
+    def embed_one(self, k: int, x: torch.Tensor) -> torch.Tensor:
+        """(..., d) embeddings of type-k observations x (..., obs_dim(k))."""
+        if k in self.far_fields:
+            lo, hi = self.far_fields[k]
+            x = torch.cat([x, (x[..., lo:hi] < 1.0 - 1e-4).to(x.dtype)], dim=-1)
+        return self.embed[str(k)](x)
+
     def embeddings(self, obs: dict[int, torch.Tensor]) -> dict[int, torch.Tensor]:
         """k -> (..., d) embeddings of that type's observations (..., obs_dim(k))."""
-        return {k: self.embed[str(k)](x) for k, x in obs.items()}
+        return {k: self.embed_one(k, x) for k, x in obs.items()}
 
     def logits(self, emb: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
         """Action logits (..., 9) from embeddings (..., d); masked actions get NEG_INF."""
@@ -110,6 +131,13 @@ class PerAgentQ(nn.Module):
     def __init__(self, obs_dims: list[int], hidden: int = 128) -> None:
         super().__init__()
         self.q = nn.ModuleList([mlp([d, hidden, hidden, NUM_ACTIONS], 1.0) for d in obs_dims])
+
+
+def far_field_slices(
+    sensors: list[int], near_field: int, far_field: int
+) -> dict[int, tuple[int, int]]:
+    """{k: (start, end)} of the far-field block in a type-k observation (`observe.py`)."""
+    return {k: (k * k + near_field**2, k * k + near_field**2 + far_field**2) for k in set(sensors)}
 
 
 def choose_actions(

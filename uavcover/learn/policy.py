@@ -21,9 +21,16 @@ import torch
 
 from uavcover.env.core import CoverageEnv
 from uavcover.env.observe import obs_dim
+from uavcover.env.teammates import teammate_dim
 from uavcover.errors import ConfigError
-from uavcover.learn.common import load_checkpoint, moves_first
-from uavcover.learn.networks import NEG_INF, EmacActor, PerAgentActorCritic, PerAgentQ
+from uavcover.learn.common import load_checkpoint, moves_first, policy_obs
+from uavcover.learn.networks import (
+    NEG_INF,
+    EmacActor,
+    PerAgentActorCritic,
+    PerAgentQ,
+    far_field_slices,
+)
 from uavcover.learn.shield import shielded_actions
 
 BUILTIN_PREFIX = "builtin:"
@@ -60,6 +67,8 @@ class LoadedPolicy:
         self.spec = spec
         data = load_checkpoint(resolve_policy(spec))
         self.algo: str = data["algo"]
+        #: emac, iac or iql, whatever the variant (emac-ppo, iac-ppo, ...)
+        self.family: str = self.algo.split("-")[0]
         self.config: dict[str, Any] = data["config"]
         self.task: dict[str, Any] = data["task"]
         self.meta: dict[str, Any] = data["meta"]
@@ -67,14 +76,17 @@ class LoadedPolicy:
         near, far = self.task["near_field"], self.task["far_field"]
         sensors = self.task["sensors"]
         self.near_field, self.far_field = near, far
-        dims = {k: obs_dim(k, near, far) for k in sorted(set(sensors))}
-        if self.algo in ("emac", "emac-ppo"):
-            self.net: Any = EmacActor(dims, cfg["embed_dim"], cfg["hidden"])
+        self.teammates = bool(cfg.get("teammates", False))
+        extra = teammate_dim(near, far) if self.teammates else 0
+        dims = {k: obs_dim(k, near, far) + extra for k in sorted(set(sensors))}
+        if self.family == "emac":
+            flags = far_field_slices(sensors, near, far) if cfg.get("far_flags") else None
+            self.net: Any = EmacActor(dims, cfg["embed_dim"], cfg["hidden"], far_fields=flags)
             self.net.load_state_dict(data["state"]["actor"])
-        elif self.algo == "iac":
+        elif self.family == "iac":
             self.net = PerAgentActorCritic([dims[k] for k in sensors], cfg["hidden"])
             self.net.load_state_dict(data["state"]["nets"])
-        elif self.algo == "iql":
+        elif self.family == "iql":
             self.net = PerAgentQ([dims[k] for k in sensors], cfg["hidden"])
             self.net.load_state_dict(data["state"]["nets"])
         else:
@@ -112,7 +124,7 @@ class LearnedPlanner:
                 f"{pol.spec} was trained with near/far fields {pol.near_field}/{pol.far_field}, "
                 f"the task has {cfg.near_field}/{cfg.far_field}",
             )
-        if pol.algo in ("iac", "iql") and list(cfg.sensors) != pol.sensors:  # type: ignore[arg-type]
+        if pol.family in ("iac", "iql") and list(cfg.sensors) != pol.sensors:  # type: ignore[arg-type]
             raise ConfigError(
                 "policy",
                 f"{pol.spec} ({pol.algo}) has one network per agent for sensors {pol.sensors}; "
@@ -130,7 +142,7 @@ class LearnedPlanner:
         with torch.no_grad():
             logits = self._logits(env)
         logits = torch.where(mask, logits, torch.full_like(logits, NEG_INF))
-        sample = self.sample and self.policy.algo != "iql"
+        sample = self.sample and self.policy.family != "iql"
         if not self.shield:
             if sample:
                 probs = torch.softmax(logits, -1).reshape(-1, logits.shape[-1])
@@ -142,8 +154,9 @@ class LearnedPlanner:
     def _logits(self, env: CoverageEnv) -> torch.Tensor:
         e, n = env.num_envs, env.n
         net = self.policy.net
-        if self.policy.algo in ("iac", "iql"):
-            heads = net.actors if self.policy.algo == "iac" else net.q
+        all_obs = policy_obs(env, self.policy.teammates)
+        if self.policy.family in ("iac", "iql"):
+            heads = net.actors if self.policy.family == "iac" else net.q
             out = torch.zeros((e, n, 9))
             for k, _, agents in self._plan:
                 obs = torch.from_numpy(env.obs[k])
@@ -152,8 +165,8 @@ class LearnedPlanner:
             return out
         emb = torch.zeros((e, n, net.embed_dim))
         for k, k_net, agents in self._plan:
-            obs = adapt_sensor(env.obs[k], k, k_net)
-            emb[:, torch.from_numpy(agents)] = net.embed[str(k_net)](torch.from_numpy(obs))
+            obs = adapt_sensor(all_obs[k], k, k_net)
+            emb[:, torch.from_numpy(agents)] = net.embed_one(k_net, torch.from_numpy(obs))
         return net.logits(emb)
 
 

@@ -19,7 +19,7 @@ import torch
 from uavcover.learn import emac, iac, iql
 from uavcover.learn.common import config_dict, plot_curves, save_checkpoint
 
-ALGORITHMS = ("emac", "emac-ppo", "iac", "iql")
+ALGORITHMS = ("emac", "emac-ppo", "iac", "iac-ppo", "iql")
 
 
 def make_config(algo: str, **settings: Any):
@@ -31,6 +31,8 @@ def make_config(algo: str, **settings: Any):
         cls, build = emac.EmacConfig, emac.EmacConfig.ppo
     elif algo == "iac":
         cls, build = iac.IacConfig, iac.IacConfig
+    elif algo == "iac-ppo":
+        cls, build = iac.IacConfig, iac.IacConfig.ppo
     elif algo == "iql":
         cls, build = iql.IqlConfig, iql.IqlConfig
     else:
@@ -45,6 +47,9 @@ def make_config(algo: str, **settings: Any):
         from uavcover.errors import ConfigError
 
         raise ConfigError("train", f"{algo} has no setting {unknown[0]!r}")
+    defaults = {f.name: f.default for f in fields(cls)}
+    for name, value in settings.items():
+        _check_type(algo, name, value, defaults[name])
     if "sensors" in settings and settings["sensors"] is not None:
         settings["sensors"] = tuple(settings["sensors"])
     cfg = build(**settings)
@@ -52,11 +57,31 @@ def make_config(algo: str, **settings: Any):
     return cfg
 
 
+def _check_type(algo: str, name: str, value: Any, default: Any) -> None:
+    """A setting must have its default's type (an int may stand for a float)."""
+    from uavcover.errors import ConfigError
+
+    if isinstance(default, bool):
+        ok = isinstance(value, bool)
+    elif isinstance(default, (int, float)):
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        ok = ok and (isinstance(default, float) or float(value).is_integer())
+    elif isinstance(default, str):
+        ok = isinstance(value, str)
+    else:
+        return  # tuples, None defaults and nested configs are checked by the task itself
+    if not ok:
+        kind = {bool: "true or false", int: "an integer", float: "a number", str: "text"}
+        raise ConfigError(
+            "train", f"{algo} setting {name!r} must be {kind[type(default)]}, got {value!r}"
+        )
+
+
 def run(algo: str, config: Any, out: Path, show_progress: bool = True) -> dict[str, Any]:
     """Train `algo` with `config`, write the outputs into `out`, return the summary."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    module = {"emac": emac, "emac-ppo": emac, "iac": iac, "iql": iql}[algo]
+    module = {"iac": iac, "iql": iql}.get(algo.split("-")[0], emac)
     out.mkdir(parents=True, exist_ok=True)
     with Progress(
         TextColumn(f"[bold]{algo}"),
