@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 import sys
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -402,6 +402,14 @@ def train_(
     out: Annotated[
         str | None, typer.Option(help="Output folder (default logs/train-ALGO-TIME).")
     ] = None,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            help="Any other config field as NAME=VALUE, e.g. --set entropy_coef=0.02 "
+            "--set teammates=false (repeatable; see docs/learning.md).",
+        ),
+    ] = None,
 ) -> None:
     """Train a policy: progress bar, curve.csv, curve.png and a checkpoint policy.pt."""
     import time as _time
@@ -410,9 +418,11 @@ def train_(
     from uavcover.learn.runner import make_config, run
 
     ks = _parse_sensors(sensors)
+    extra = _parse_settings(set_ or [])
     try:
         config = make_config(
             algo,
+            **extra,
             size=size,
             agents=agents if agents is not None else (len(ks) if ks else None),
             sensors=ks,
@@ -436,6 +446,22 @@ def train_(
         f"coverage {summary['final_eval_coverage']:.3f}"
     )
     typer.echo(f"checkpoint: {folder / 'policy.pt'}  curve: {folder / 'curve.png'}")
+
+
+def _parse_settings(items: list[str]) -> dict[str, Any]:
+    """NAME=VALUE pairs; VALUE is read as JSON (numbers, true/false) or else as text."""
+    import json
+
+    out: dict[str, Any] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            _fail(f"--set {item!r}: expected NAME=VALUE, e.g. --set entropy_coef=0.02")
+        try:
+            out[name.strip()] = json.loads(value)
+        except ValueError:
+            out[name.strip()] = value
+    return out
 
 
 @app.command("reproduce")

@@ -35,6 +35,10 @@ def test_train_cli_writes_its_outputs(tmp_path) -> None:
             "32",
             "--seed",
             "2",
+            "--set",
+            "entropy_coef=0.02",
+            "--set",
+            "teammates=false",
             "--out",
             str(out),
         ],
@@ -44,6 +48,8 @@ def test_train_cli_writes_its_outputs(tmp_path) -> None:
     ckpt = torch.load(out / "policy.pt", weights_only=True)
     assert ckpt["algo"] == "emac-ppo" and ckpt["task"]["sensors"] == [3, 5]
     assert ckpt["config"]["seed"] == 2 and ckpt["meta"]["episodes"] == 64
+    assert ckpt["config"]["entropy_coef"] == 0.02 and ckpt["config"]["teammates"] is False
+    assert ckpt["config"]["far_flags"] is True  # the emac-ppo preset
     with open(out / "curve.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert [int(r["episodes"]) for r in rows] == [0, 32, 64]
@@ -60,4 +66,14 @@ def test_train_cli_bad_input_exits_2(tmp_path) -> None:
         app, ["train", "--algo", "emac", "--sensors", "4", "--out", str(tmp_path / "y")]
     )
     assert result.exit_code == 2 and "odd" in result.output
-    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
+    for bad, says in [
+        ("teammates=yes", "true or false"),
+        ("epochs=1.5", "an integer"),
+        ("nope=1", "no setting 'nope'"),
+        ("entropy", "NAME=VALUE"),
+    ]:
+        result = runner.invoke(
+            app, ["train", "--algo", "emac-ppo", "--set", bad, "--out", str(tmp_path / "z")]
+        )
+        assert result.exit_code == 2 and says in result.output, result.output
+    assert not any((tmp_path / d).exists() for d in "xyz")
