@@ -2,6 +2,12 @@
 
 COMMAND_INT carries positions as degE7 in x/y and a frame for z; COMMAND_LONG as float
 degrees in param5/6 with z AMSL (PX4's reading). Unset params are NaN (MAVSDK sends NaN).
+
+As ArduCopter (`v.personality.ardupilot`): DO_SET_MODE and SET_MODE take ArduCopter mode
+numbers; NAV_TAKEOFF is accepted only in GUIDED, armed on the ground, with param 7 the
+altitude above home; MISSION_START switches to AUTO and lets it fly from the ground
+(`auto_armed`), from seq 1; DO_SET_MISSION_CURRENT 0 means seq 1; SET_MODE is ACKed with
+the message's own id as the command (ArduPilot's GCS_MAVLINK::handle_set_mode does so).
 """
 
 from __future__ import annotations
@@ -10,7 +16,7 @@ import math
 from typing import TYPE_CHECKING
 
 from sim.mav import mavlink
-from sim.modes import Mode, mode_from_px4
+from sim.modes import Mode
 
 if TYPE_CHECKING:
     from sim.vehicle import Vehicle
@@ -75,6 +81,12 @@ def _execute(v: Vehicle, msg: mavlink.MAVLink_message) -> int:
         if _finite(p1) and p1 >= 0.5:
             return ACCEPTED if v.arm(force=force) else DENIED
         return ACCEPTED if v.disarm("commanded", force=force) else DENIED
+    if cmd == M.MAV_CMD_NAV_TAKEOFF and v.personality.ardupilot:
+        alt = msg.param7 if msg.get_type() == "COMMAND_LONG" else msg.z
+        if not _finite(alt) or alt < 1.0:
+            v.statustext(4, "Takeoff refused: altitude below 1 m")
+            return FAILED
+        return ACCEPTED if v.guided_takeoff(float(alt)) else FAILED
     if cmd == M.MAV_CMD_NAV_TAKEOFF:
         alt = msg.param7 if msg.get_type() == "COMMAND_LONG" else msg.z
         alt_rel = (alt - v.home_alt_amsl_m) if _finite(alt) else math.nan
@@ -92,10 +104,17 @@ def _execute(v: Vehicle, msg: mavlink.MAVLink_message) -> int:
         return ACCEPTED if v.set_mode(Mode.HOLD) else DENIED
     if cmd == M.MAV_CMD_DO_SET_MODE:
         if not _finite(p1) or not int(p1) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-            v.statustext(4, "Only PX4 custom modes are supported")
+            v.statustext(4, "Only custom modes are supported")
             return DENIED
         sub = int(msg.param3) if _finite(msg.param3) else 0
-        return _set_px4_mode(v, int(p2) if _finite(p2) else 0, sub)
+        return _set_mode(v, int(p2) if _finite(p2) else -1, sub)
+    if cmd == M.MAV_CMD_MISSION_START and v.personality.ardupilot:
+        if v.mission_complete and v.has_mission:
+            v.set_mission_current(1)  # a finished mission starts again from the top
+        if not v.set_mode(Mode.MISSION):
+            return FAILED
+        v.auto_armed = True
+        return ACCEPTED
     if cmd == M.MAV_CMD_MISSION_START:
         first = int(p1) if _finite(p1) and 0 <= p1 < len(v.mission_items) else None
         if first is None and v.mission_complete and v.mission_items:
@@ -134,22 +153,29 @@ def _execute(v: Vehicle, msg: mavlink.MAVLink_message) -> int:
     return UNSUPPORTED
 
 
-def _set_px4_mode(v: Vehicle, main: int, sub: int) -> int:
-    mode = mode_from_px4(main, sub)
+def _switch(v: Vehicle, mode: Mode | None, label: str) -> int:
     if mode is None:
-        v.statustext(4, f"Mode {main}.{sub} is not available in the simulator")
+        v.statustext(4, f"Mode {label} is not available in the simulator")
         return DENIED
     return ACCEPTED if v.set_mode(mode) else DENIED
 
 
-def handle_set_mode(v: Vehicle, msg: mavlink.MAVLink_message) -> None:
-    """The legacy SET_MODE message (QGC uses it): PX4 custom_mode.
+def _set_mode(v: Vehicle, main: int, sub: int) -> int:
+    label = str(main) if v.personality.ardupilot else f"{main}.{sub}"
+    return _switch(v, v.personality.mode_from_command(main, sub), label)
 
-    PX4 turns it into a DO_SET_MODE command and ACKs that, so we do too.
+
+def handle_set_mode(v: Vehicle, msg: mavlink.MAVLink_message) -> None:
+    """The legacy SET_MODE message (QGC uses it): custom_mode in the autopilot's encoding.
+
+    PX4 turns it into a DO_SET_MODE command and ACKs that, so we do too; ArduPilot ACKs
+    it with the SET_MODE message id in the command field.
     """
     if not msg.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
         result = DENIED
     else:
-        result = _set_px4_mode(v, (msg.custom_mode >> 16) & 0xFF, (msg.custom_mode >> 24) & 0xFF)
+        mode = v.personality.mode_from_custom_mode(msg.custom_mode)
+        result = _switch(v, mode, str(msg.custom_mode))
+    acked = M.MAVLINK_MSG_ID_SET_MODE if v.personality.ardupilot else M.MAV_CMD_DO_SET_MODE
     src = (msg.get_srcSystem(), msg.get_srcComponent())
-    v.send(v.encoder.command_ack_encode(M.MAV_CMD_DO_SET_MODE, result, 0, 0, src[0], src[1]))
+    v.send(v.encoder.command_ack_encode(acked, result, 0, 0, src[0], src[1]))

@@ -86,6 +86,8 @@ class SimConfig:
     ports: PortPlan = PortPlan()
     telemetry_hz: float = 10.0
     """Rate of the position and attitude streams (GLOBAL_POSITION_INT, ATTITUDE)."""
+    autopilot: str = "px4"
+    """Which autopilot the vehicles play: "px4" or "ardupilot" (ArduCopter; `sim.personality`)."""
 
     def __post_init__(self) -> None:
         problems = []
@@ -107,5 +109,7 @@ class SimConfig:
             problems.append(f"physics_dt_s: {self.physics_dt_s} must be in (0, 0.2]")
         if not 0 < self.telemetry_hz <= 100:
             problems.append(f"telemetry_hz: {self.telemetry_hz} must be in (0, 100]")
+        if self.autopilot not in ("px4", "ardupilot"):
+            problems.append(f"autopilot: {self.autopilot!r} is not px4 or ardupilot")
         if problems:
             raise ValueError("; ".join(problems))

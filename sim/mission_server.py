@@ -7,6 +7,9 @@ dropped (a later one triggers an immediate re-request of the expected one, an ea
 one is a duplicate and ignored); a new plan replaces the old only once complete and
 valid; a final item that arrives again after completion is answered with the ACK again
 (the ground lost it). Transport-free: messages in, messages out through `emit`.
+
+Where seq 0 is home (ArduPilot), the item uploaded at seq 0 is accepted and stored as
+the vehicle's actual home (`home_item`), so a download returns home there.
 """
 
 from __future__ import annotations
@@ -160,18 +163,24 @@ def _plan_id(items: list[MissionItem]) -> int:
 
 
 class MissionServer:
-    """Stores the three plans and runs the transfer state machine."""
+    """Stores the three plans and runs the transfer state machine.
+
+    home_item: where mission seq 0 is home (ArduPilot), the vehicle's home as a mission
+    item; it replaces whatever a mission plan has at seq 0. None: seq 0 is an item.
+    """
 
     def __init__(
         self,
         encoder: mavlink.MAVLink,
         emit: Callable[[mavlink.MAVLink_message], None],
         on_plan_replaced: Callable[[int], None],
+        home_item: Callable[[], MissionItem] | None = None,
     ) -> None:
         self.plans = {t: Plan() for t in _TYPES}
         self._mav = encoder
         self._emit = emit
         self._on_replaced = on_plan_replaced
+        self._home_item = home_item
         self._transfer: _Transfer | None = None
         # (partner, mission_type, count) of the last finished upload: a repeat of its final
         # item means the ground lost our ACK.
@@ -186,8 +195,7 @@ class MissionServer:
 
     def install(self, mission_type: int, items: list[MissionItem]) -> None:
         """Replace a plan directly (in-process use: the benchmark)."""
-        self.plans[mission_type] = Plan(list(items), _plan_id(items) if items else 0)
-        self._on_replaced(mission_type)
+        self._replace(mission_type, items)
 
     # -- messages ----------------------------------------------------------------------
 
@@ -350,7 +358,10 @@ class MissionServer:
         self._ack(partner, mavlink.MAV_MISSION_ACCEPTED, mission_type)
 
     def _replace(self, mission_type: int, items: list[MissionItem]) -> None:
-        self.plans[mission_type] = Plan(list(items), _plan_id(items) if items else 0)
+        items = list(items)
+        if mission_type == MISSION and items and self._home_item is not None:
+            items[0] = self._home_item()  # ArduPilot: seq 0 is home, whatever was sent
+        self.plans[mission_type] = Plan(items, _plan_id(items) if items else 0)
         self._on_replaced(mission_type)
 
     # -- time --------------------------------------------------------------------------

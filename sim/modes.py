@@ -1,8 +1,9 @@
 """Flight modes, shaped like PX4's navigator: one class per mode, hooks run every tick.
 
-A mode turns the vehicle's situation into a `Setpoint` for the position controller. PX4
-custom modes are `(sub_mode << 24) | (main_mode << 16)`; these constants are the PX4
-main/sub mode numbers (px4_custom_mode.h).
+A mode turns the vehicle's situation into a `Setpoint` for the position controller. The
+modes are the simulator's own; how a HEARTBEAT numbers them depends on the autopilot the
+vehicle plays (`sim.personality`). The PX4 numbering is here: custom modes are
+`(sub_mode << 24) | (main_mode << 16)` with PX4's main/sub mode numbers (px4_custom_mode.h).
 """
 
 from __future__ import annotations
@@ -27,19 +28,33 @@ CMD_RTL, CMD_LAND, CMD_TAKEOFF, CMD_CHANGE_SPEED = 20, 21, 22, 178
 
 
 class Mode(enum.Enum):
-    """The flight modes the simulator flies, by PX4 (main, sub) mode."""
+    """The flight modes the simulator flies."""
 
-    TAKEOFF = (PX4_MAIN_AUTO, PX4_SUB_TAKEOFF)
-    HOLD = (PX4_MAIN_AUTO, PX4_SUB_LOITER)
-    MISSION = (PX4_MAIN_AUTO, PX4_SUB_MISSION)
-    RTL = (PX4_MAIN_AUTO, PX4_SUB_RTL)
-    LAND = (PX4_MAIN_AUTO, PX4_SUB_LAND)
-    OFFBOARD = (PX4_MAIN_OFFBOARD, 0)
+    TAKEOFF = enum.auto()
+    HOLD = enum.auto()
+    MISSION = enum.auto()
+    RTL = enum.auto()
+    LAND = enum.auto()
+    OFFBOARD = enum.auto()
+    GUIDED = enum.auto()
+    """ArduCopter's GUIDED: hold, take off on NAV_TAKEOFF, fly to position targets."""
+
+
+# PX4 (main, sub) of each mode; GUIDED is ArduPilot's and has no PX4 number of its own.
+_PX4_MODES: dict[Mode, tuple[int, int]] = {
+    Mode.TAKEOFF: (PX4_MAIN_AUTO, PX4_SUB_TAKEOFF),
+    Mode.HOLD: (PX4_MAIN_AUTO, PX4_SUB_LOITER),
+    Mode.MISSION: (PX4_MAIN_AUTO, PX4_SUB_MISSION),
+    Mode.RTL: (PX4_MAIN_AUTO, PX4_SUB_RTL),
+    Mode.LAND: (PX4_MAIN_AUTO, PX4_SUB_LAND),
+    Mode.OFFBOARD: (PX4_MAIN_OFFBOARD, 0),
+    Mode.GUIDED: (PX4_MAIN_OFFBOARD, 0),
+}
 
 
 def custom_mode(mode: Mode) -> int:
     """The PX4 HEARTBEAT.custom_mode of `mode`."""
-    main, sub = mode.value
+    main, sub = _PX4_MODES[mode]
     return (sub << 24) | (main << 16)
 
 
@@ -47,8 +62,8 @@ def mode_from_px4(main: int, sub: int) -> Mode | None:
     """The mode for a PX4 (main, sub) pair, or None if the simulator does not fly it."""
     if main == PX4_MAIN_OFFBOARD:
         return Mode.OFFBOARD
-    for m in Mode:
-        if m.value == (main, sub):
+    for m, pair in _PX4_MODES.items():
+        if pair == (main, sub):
             return m
     return None
 
@@ -167,8 +182,35 @@ class Offboard(FlightMode):
         v.setpoint = Setpoint(e, n, alt, v.cruise_m_s, yaw_rad=yaw_rad)
 
 
+class Guided(FlightMode):
+    """ArduCopter GUIDED: hold where entered; NAV_TAKEOFF climbs straight up (`takeoff`);
+    in the air, the latest position target received since then is flown to and held.
+    Unlike PX4's offboard there is no setpoint-loss failsafe: it holds the last target."""
+
+    def on_activation(self, v: Vehicle) -> None:
+        self._targets_seen = v.offboard_targets
+        v.setpoint = _hold_here(v)
+
+    def takeoff(self, v: Vehicle, alt_rel_m: float) -> None:
+        """Climb to `alt_rel_m` above home here; targets sent before now are ignored."""
+        b = v.body
+        self._targets_seen = v.offboard_targets
+        v.setpoint = Setpoint(b.east_m, b.north_m, alt_rel_m, 0.0)
+
+    def on_active(self, v: Vehicle, dt_s: float) -> None:
+        target = v.offboard_target
+        if target is None or v.offboard_targets <= self._targets_seen or v.body.on_ground:
+            return  # ArduCopter ignores position targets while landed
+        e, n, alt, yaw_rad = target
+        v.setpoint = Setpoint(e, n, alt, v.cruise_m_s, yaw_rad=yaw_rad)
+
+
 class MissionRun(FlightMode):
-    """Fly the stored mission: current item -> reached -> (hold time) -> advance."""
+    """Fly the stored mission: current item -> reached -> (hold time) -> advance.
+
+    The mission starts at `v.first_mission_seq` (1 where seq 0 is home). ArduCopter armed
+    on the ground does not start flying AUTO until MAV_CMD_MISSION_START (`auto_armed`).
+    """
 
     def on_activation(self, v: Vehicle) -> None:
         v.mission_started = True
@@ -178,7 +220,13 @@ class MissionRun(FlightMode):
         self._hold_until_s: float | None = None
         self._return: _Return | None = None
         self._lifting = False
+        self._waiting = False
+        v.mission_seq = max(v.mission_seq, v.first_mission_seq)
         if v.mission_complete or v.mission_seq >= len(v.mission_items):
+            v.setpoint = _hold_here(v)
+            return
+        if v.awaits_mission_start:
+            self._waiting = True
             v.setpoint = _hold_here(v)
             return
         item = v.mission_items[v.mission_seq]
@@ -211,6 +259,10 @@ class MissionRun(FlightMode):
         if not v.armed or v.mission_complete or v.mission_seq >= len(v.mission_items):
             return
         if v.mission_paused_at_item:
+            return
+        if self._waiting:
+            if not v.awaits_mission_start:
+                self._begin(v)
             return
         item = v.mission_items[v.mission_seq]
         b, p = v.body, v.params
@@ -277,4 +329,5 @@ MODES: dict[Mode, type[FlightMode]] = {
     Mode.RTL: Rtl,
     Mode.LAND: Land,
     Mode.OFFBOARD: Offboard,
+    Mode.GUIDED: Guided,
 }

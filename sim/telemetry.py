@@ -1,4 +1,4 @@
-"""Telemetry: the messages a PX4 vehicle streams, and the scheduler that paces them.
+"""Telemetry: the messages a PX4 (or ArduCopter) vehicle streams, and their scheduler.
 
 Streams run on simulated time (10 Hz telemetry at 50x speedup is 500 messages per wall
 second). HEARTBEAT does too (so that a ground station sees arming and mode changes
@@ -30,7 +30,6 @@ CAPABILITIES = (
     | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
     | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
 )
-FLIGHT_SW_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | 255  # 1.15.0 release (QGC decoding)
 SENSORS = (
     M.MAV_SYS_STATUS_SENSOR_3D_GYRO
     | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
@@ -66,10 +65,10 @@ def _boot_ms(v: Vehicle) -> int:
 
 
 def heartbeat(v: Vehicle) -> mavlink.MAVLink_message:
-    """HEARTBEAT: PX4 quadrotor, armed flag and PX4 custom mode."""
+    """HEARTBEAT: a quadrotor of the vehicle's autopilot, armed flag, custom mode."""
     return v.encoder.heartbeat_encode(
         M.MAV_TYPE_QUADROTOR,
-        M.MAV_AUTOPILOT_PX4,
+        v.personality.mav_autopilot,
         v.base_mode,
         v.custom_mode,
         M.MAV_STATE_ACTIVE if v.armed else M.MAV_STATE_STANDBY,
@@ -198,8 +197,8 @@ def home_position(v: Vehicle) -> mavlink.MAVLink_message:
 
 
 def mission_current(v: Vehicle) -> mavlink.MAVLink_message:
-    """MISSION_CURRENT: current item, total, mission state and mode."""
-    total = len(v.mission_items) if v.mission_items else _UINT16_MAX
+    """MISSION_CURRENT: current item, total (home at seq 0 excluded), state and mode."""
+    total = len(v.mission_items) - v.first_mission_seq if v.has_mission else _UINT16_MAX
     return v.encoder.mission_current_encode(
         v.mission_seq, total, v.mission_state, v.mission_mode_flag
     )
@@ -209,7 +208,7 @@ def autopilot_version(v: Vehicle) -> mavlink.MAVLink_message:
     """AUTOPILOT_VERSION: the capability bits MAVSDK and QGC check."""
     return v.encoder.autopilot_version_encode(
         CAPABILITIES,
-        FLIGHT_SW_VERSION,
+        v.personality.flight_sw_version,
         0,
         0,
         0,

@@ -1,4 +1,4 @@
-"""One simulated PX4-style multicopter: state, message dispatch, failsafes, the tick.
+"""One simulated multicopter (PX4 or ArduCopter): state, message dispatch, failsafes, tick.
 
 Transport-free: `receive(datagram)` takes bytes, `outbox` collects bytes to send;
 `sim.server` moves them over UDP. Two clocks: simulated time (flight, telemetry) and link
@@ -20,8 +20,9 @@ from sim.failsafes import check_failsafes
 from sim.fence import Geofence
 from sim.mav import Codec, mavlink
 from sim.mission_server import FENCE, MISSION, MissionItem, MissionServer
-from sim.modes import MODES, FlightMode, Mode, custom_mode
+from sim.modes import CMD_TAKEOFF, MODES, FlightMode, Guided, Mode
 from sim.params import ParamTable, from_wire, to_wire
+from sim.personality import personality
 from sim.physics import Body, Limits, Setpoint, step_body
 from sim.telemetry import BUILDERS, StreamScheduler, default_intervals_s
 from sim.wind import Wind
@@ -47,6 +48,10 @@ _MISSION_MESSAGES = frozenset(
 _POSITION_IGNORED = 0b111  # SET_POSITION_TARGET type_mask bits: ignore lat, lon, alt
 _YAW_IGNORED = 1 << 10
 _RELATIVE_FRAMES = {3, 6, 10, 11}
+# ArduPilot's is_nav_cmd: ids up to MAV_CMD_NAV_LAST (95), and NAV_SET_YAW_SPEED.
+_AP_NAV_LAST, _AP_NAV_SET_YAW_SPEED = 95, 213
+# The modes ArduCopter lets one arm in (allows_arming) among those simulated.
+_AP_ARMABLE = (Mode.HOLD, Mode.GUIDED)
 
 
 class Vehicle:
@@ -62,6 +67,7 @@ class Vehicle:
         self.home_alt_amsl_m = config.home_alt_amsl_m
         self.frame = LocalFrame(self.home_lat_deg, self.home_lon_deg)
 
+        self.personality = personality(config.autopilot)
         self.codec = Codec(self.system_id, signing_key=config.signing_key)
         self.encoder = self.codec.encoder
         self.outbox: list[bytes] = []
@@ -70,7 +76,12 @@ class Vehicle:
             self.params.set("NAV_DLL_ACT", 2)
             self.params.set("COM_DL_LOSS_T", config.faults.link_loss_timeout_s)
         self.streams = StreamScheduler(default_intervals_s(config.telemetry_hz))
-        self.mission = MissionServer(self.encoder, self.send, self._plan_replaced)
+        self.mission = MissionServer(
+            self.encoder,
+            self.send,
+            self._plan_replaced,
+            home_item=self._home_item if self.personality.home_at_seq0 else None,
+        )
         self.wind = Wind(config.wind, np.random.default_rng([config.seed, index]))
         self._loss_rng = random.Random(config.seed * 1_000_003 + index)
         self._kill_at_s = config.faults.kill_at_s.get(index)
@@ -88,6 +99,8 @@ class Vehicle:
         self.reposition_target: tuple[float, float, float] | None = None
         self.offboard_target: tuple[float, float, float, float | None] | None = None
         self.offboard_target_link_s = -math.inf
+        self.offboard_targets = 0  # position targets received so far
+        self.auto_armed = False  # ArduCopter: MISSION_START (or a takeoff) lets AUTO fly
         self.battery = Battery()
         self.last_gcs_heartbeat_link_s: float | None = None
         self.fence = Geofence()
@@ -141,8 +154,28 @@ class Vehicle:
 
     @property
     def custom_mode(self) -> int:
-        """HEARTBEAT.custom_mode in PX4 encoding."""
-        return custom_mode(self.mode)
+        """HEARTBEAT.custom_mode in the autopilot's encoding."""
+        return self.personality.custom_mode(self.mode)
+
+    @property
+    def first_mission_seq(self) -> int:
+        """The first item a mission flies: 1 where seq 0 is home (ArduPilot), else 0."""
+        return 1 if self.personality.home_at_seq0 else 0
+
+    @property
+    def has_mission(self) -> bool:
+        """Whether there is an item to fly (home alone is no mission)."""
+        return len(self.mission_items) > self.first_mission_seq
+
+    @property
+    def awaits_mission_start(self) -> bool:
+        """ArduCopter armed on the ground in AUTO waits for MAV_CMD_MISSION_START."""
+        return (
+            self.personality.ardupilot
+            and self.armed
+            and self.body.on_ground
+            and not self.auto_armed
+        )
 
     @property
     def landed_state(self) -> int:
@@ -159,7 +192,7 @@ class Vehicle:
     @property
     def mission_state(self) -> int:
         """MISSION_STATE for MISSION_CURRENT."""
-        if not self.mission_items:
+        if not self.has_mission:
             return M.MISSION_STATE_NO_MISSION
         if self.mission_complete:
             return M.MISSION_STATE_COMPLETE
@@ -207,9 +240,18 @@ class Vehicle:
     # -- state changes -----------------------------------------------------------------
 
     def set_mode(self, mode: Mode, force_reactivate: bool = False) -> bool:
-        """Switch flight mode; False (with a STATUSTEXT) where PX4 would refuse."""
-        if mode == Mode.MISSION and not self.mission_items:
+        """Switch flight mode; False (with a STATUSTEXT) where the autopilot would refuse."""
+        if mode == Mode.MISSION and not self.has_mission:
             self.statustext(M.MAV_SEVERITY_CRITICAL, "Mission rejected: no mission")
+            return False
+        if (
+            mode == Mode.MISSION
+            and self.personality.ardupilot
+            and self.armed
+            and self.body.on_ground
+            and not self._starts_with_takeoff()
+        ):
+            self.statustext(M.MAV_SEVERITY_CRITICAL, "Auto: Missing Takeoff Cmd")
             return False
         if mode == Mode.OFFBOARD and (
             self.offboard_target is None
@@ -224,6 +266,13 @@ class Vehicle:
         self._mode_impl.on_activation(self)
         return True
 
+    def _starts_with_takeoff(self) -> bool:
+        """ArduCopter's check before AUTO on the ground: the next nav command is a takeoff."""
+        for item in self.mission_items[max(self.mission_seq, self.first_mission_seq) :]:
+            if item.command <= _AP_NAV_LAST or item.command == _AP_NAV_SET_YAW_SPEED:
+                return item.command == CMD_TAKEOFF
+        return False
+
     def arm(self, force: bool = False) -> bool:
         """Arm, unless a pre-arm check fails (reason sent as STATUSTEXT)."""
         if self.armed:
@@ -231,6 +280,9 @@ class Vehicle:
         reason = self.prearm_failure()
         if reason is not None and not force:
             self.statustext(M.MAV_SEVERITY_CRITICAL, f"Preflight Fail: {reason}")
+            return False
+        if self.personality.ardupilot and self.mode not in _AP_ARMABLE and not force:
+            self.statustext(M.MAV_SEVERITY_CRITICAL, "Arm: Mode not armable")
             return False
         if self.mode in (Mode.LAND, Mode.RTL) and self.body.on_ground:
             self.set_mode(Mode.HOLD)  # a landed vehicle re-armed starts from hold
@@ -246,7 +298,19 @@ class Vehicle:
             self.statustext(M.MAV_SEVERITY_CRITICAL, "Disarming denied: not landed")
             return False
         self.armed = False
+        self.auto_armed = False
         self.statustext(M.MAV_SEVERITY_INFO, f"Disarmed ({reason})")
+        return True
+
+    def guided_takeoff(self, alt_rel_m: float) -> bool:
+        """ArduCopter's NAV_TAKEOFF: only in GUIDED, armed, on the ground (STATUSTEXT if not)."""
+        if self.mode != Mode.GUIDED or not self.armed or not self.body.on_ground:
+            why = "not in GUIDED" if self.mode != Mode.GUIDED else "not armed or flying"
+            self.statustext(M.MAV_SEVERITY_CRITICAL, f"Takeoff refused: {why}")
+            return False
+        assert isinstance(self._mode_impl, Guided)
+        self.auto_armed = True
+        self._mode_impl.takeoff(self, alt_rel_m)
         return True
 
     def refresh_setpoint_speed(self) -> None:
@@ -256,8 +320,13 @@ class Vehicle:
             sp.speed_m_s = self.cruise_m_s
 
     def set_mission_current(self, seq: int) -> bool:
-        """Make `seq` the current item; broadcasts MISSION_CURRENT."""
-        if not 0 <= seq < len(self.mission_items):
+        """Make `seq` the current item; broadcasts MISSION_CURRENT.
+
+        Where seq 0 is home, 0 means the first item (ArduPilot restarts the mission).
+        """
+        if seq == 0 and self.personality.home_at_seq0 and self.has_mission:
+            seq = 1
+        if not self.first_mission_seq <= seq < len(self.mission_items):
             self.statustext(M.MAV_SEVERITY_WARNING, f"Mission item {seq} out of range")
             return False
         self.mission_seq = seq
@@ -292,7 +361,7 @@ class Vehicle:
         self.mission_complete = False
         self.mission_paused_at_item = False
         if self.mode == Mode.MISSION:
-            if self.mission_items:
+            if self.has_mission:
                 self.set_mode(Mode.MISSION, force_reactivate=True)
             else:
                 self.set_mode(Mode.HOLD)
@@ -381,6 +450,25 @@ class Vehicle:
             return
         self.offboard_target = (e, n, alt, yaw)
         self.offboard_target_link_s = self.link_time_s
+        self.offboard_targets += 1
+
+    def _home_item(self) -> MissionItem:
+        """Home as ArduPilot returns it at mission seq 0: a waypoint, AMSL (MAV_FRAME_GLOBAL)."""
+        return MissionItem(
+            0,
+            M.MAV_FRAME_GLOBAL,
+            M.MAV_CMD_NAV_WAYPOINT,
+            0,
+            1,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            round(self.home_lat_deg * 1e7),
+            round(self.home_lon_deg * 1e7),
+            float(self.home_alt_amsl_m),
+            MISSION,
+        )
 
     # -- the tick ----------------------------------------------------------------------
 
