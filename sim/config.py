@@ -50,6 +50,9 @@ class PortPlan:
     """Vehicle i binds base+i for the ground-station link; None: no second link."""
     gcs_remote_port: int | None = 14550
     """... and sends to 127.0.0.1:port there (QGroundControl's default)."""
+    tcp_base: int | None = None
+    """If set: vehicle i also listens for TCP connections on base+10*i (ArduPilot SITL's
+    tcp:5760, 5770, ...) and speaks MAVLink on each as a byte stream; 0: ephemeral ports."""
 
     @classmethod
     def ephemeral(cls) -> PortPlan:
@@ -111,5 +114,10 @@ class SimConfig:
             problems.append(f"telemetry_hz: {self.telemetry_hz} must be in (0, 100]")
         if self.autopilot not in ("px4", "ardupilot"):
             problems.append(f"autopilot: {self.autopilot!r} is not px4 or ardupilot")
+        tcp = self.ports.tcp_base
+        if tcp is not None and not (tcp == 0 or 1 <= tcp <= 65535 - 10 * (self.vehicles - 1)):
+            problems.append(
+                f"tcp port: {tcp} + 10 per vehicle must stay in 1..65535 (or 0: ephemeral)"
+            )
         if problems:
             raise ValueError("; ".join(problems))

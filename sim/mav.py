@@ -16,7 +16,7 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink.dialects.v20 import common as mavlink
 
-__all__ = ["Codec", "LinkCounters", "mavlink", "signing_timestamp_now"]
+__all__ = ["Codec", "LinkCounters", "mavlink", "signing_timestamp_now", "split_frames"]
 
 # MAVLink signing timestamps count 10 microsecond units since 2015-01-01 00:00 UTC.
 _SIGNING_EPOCH_UNIX_S = 1420070400
@@ -140,6 +140,42 @@ class Codec:
         c.rejected_signature += rx.signing.reject_count - rejected_before
         c.messages += len(good)
         return good
+
+
+_V1_MAGIC, _V2_MAGIC = 0xFE, 0xFD
+_SIGNED = 0x01  # MAVLink 2 incompat flag: a 13-byte signature follows the CRC
+
+
+def split_frames(stream: bytearray) -> list[bytes]:
+    """Take the complete MAVLink frames off the front of a byte stream (TCP), in place.
+
+    Bytes before a start marker are dropped; an incomplete frame stays in `stream` for
+    the next read. A frame with a bad CRC comes out too, and the codec counts and drops
+    it; so a false start marker in garbage costs at most one frame's length (280 bytes)
+    of what follows it. TCP itself neither loses nor corrupts bytes.
+    """
+    out: list[bytes] = []
+    i = 0
+    n = len(stream)
+    while i < n:
+        magic = stream[i]
+        if magic not in (_V1_MAGIC, _V2_MAGIC):
+            i += 1
+            continue
+        if magic == _V2_MAGIC:
+            if n - i < 3:
+                break
+            size = 12 + stream[i + 1] + (13 if stream[i + 2] & _SIGNED else 0)
+        else:
+            if n - i < 2:
+                break
+            size = 8 + stream[i + 1]
+        if n - i < size:
+            break
+        out.append(bytes(stream[i : i + size]))
+        i += size
+    del stream[:i]
+    return out
 
 
 def _allow_unsigned(mav: mavlink.MAVLink, msg_id: int) -> bool:

@@ -1,4 +1,4 @@
-"""The UDP side and the Python API: start N vehicles in-process, advance time, stop.
+"""The UDP (and TCP) side and the Python API: start N vehicles in-process, advance time, stop.
 
     with Simulator(SimConfig(vehicles=2, lockstep=True, ports=PortPlan.ephemeral())) as sim:
         port = sim.endpoints[0].ports[0]
@@ -7,6 +7,10 @@
 In real-time mode (`lockstep=False`) `start()` runs a background thread that advances
 simulated time at `speedup` times the wall clock and answers packets as they arrive. One
 thread serves every vehicle: the benchmark's "one core".
+
+With `PortPlan.tcp_base` each vehicle also listens on a TCP port, as ArduPilot SITL does
+on tcp:5760: up to 8 clients at once, each gets everything the vehicle sends, and what
+each sends is cut into frames (`split_frames`) and handled like a datagram.
 """
 
 from __future__ import annotations
@@ -19,12 +23,15 @@ import time
 from dataclasses import dataclass
 
 from sim.config import SimConfig
+from sim.mav import split_frames
 from sim.vehicle import Vehicle
 
 __all__ = ["Endpoint", "Simulator"]
 
 _MAX_PEERS = 8  # addresses a link remembers ("answers whoever talks to it")
 _MAX_BEHIND_S = 1.0  # wall seconds of backlog after which real-time mode stops catching up
+_TCP_BACKLOG_BYTES = 1 << 22  # a TCP client that leaves this much unread is disconnected
+_TCP_CLIENTS = 8  # connections one vehicle's TCP port serves at once
 
 
 @dataclass(frozen=True)
@@ -38,16 +45,28 @@ class Endpoint:
     """Default destinations it sends to before anyone talks to it."""
     host: str = "127.0.0.1"
     """The address the ports are bound on."""
+    tcp_port: int | None = None
+    """The TCP port it listens on, if any."""
 
     @property
     def url(self) -> str:
         """A pymavlink/MAVProxy URL that reaches the vehicle's first link directly."""
-        host = "127.0.0.1" if self.host in ("0.0.0.0", "") else self.host
-        return f"udpout:{host}:{self.ports[0]}"
+        return f"udpout:{self._reach_host}:{self.ports[0]}"
+
+    @property
+    def tcp_url(self) -> str | None:
+        """A pymavlink/MAVProxy URL of its TCP port (`tcp:HOST:PORT`), if it has one."""
+        return None if self.tcp_port is None else f"tcp:{self._reach_host}:{self.tcp_port}"
+
+    @property
+    def _reach_host(self) -> str:
+        return "127.0.0.1" if self.host in ("0.0.0.0", "") else self.host
 
     def describe(self) -> str:
         """One line for the console."""
-        links = ", ".join(f"udp {p}" for p in self.ports)
+        links = ", ".join(
+            [f"udp {p}" for p in self.ports] + ([f"tcp {self.tcp_port}"] if self.tcp_port else [])
+        )
         sends = ", ".join(f"{h}:{p}" for h, p in self.remotes) or "whoever talks to it"
         return f"vehicle sysid {self.system_id}: listening on {links}; sending to {sends}"
 
@@ -78,8 +97,103 @@ class _Link:
                     self.sent += 1
 
 
+class _TcpClient:
+    """One TCP connection: bytes received but not yet a whole frame, bytes not yet sent."""
+
+    def __init__(self, sock: socket.socket) -> None:
+        self.sock = sock
+        self.inbuf = bytearray()
+        self.outbuf = bytearray()
+
+
+class _TcpLink:
+    """One vehicle's TCP listening socket and the clients connected to it."""
+
+    def __init__(
+        self, host: str, port: int, selector: selectors.BaseSelector, owner: Vehicle
+    ) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            self.sock.bind((host, port))
+            self.sock.listen(_TCP_CLIENTS)
+        except OSError:
+            self.sock.close()
+            raise
+        self.sock.setblocking(False)
+        self.port = self.sock.getsockname()[1]
+        self.clients: list[_TcpClient] = []
+        self._selector = selector
+        self._owner = owner
+        selector.register(self.sock, selectors.EVENT_READ, ("tcp-listen", owner, self))
+
+    def accept(self) -> None:
+        """Take every pending connection (beyond `_TCP_CLIENTS` they are closed)."""
+        while True:
+            try:
+                sock, _ = self.sock.accept()
+            except OSError:  # none pending (BlockingIOError), or the client already gone
+                return
+            if len(self.clients) >= _TCP_CLIENTS:
+                sock.close()
+                continue
+            sock.setblocking(False)
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            client = _TcpClient(sock)
+            self.clients.append(client)
+            self._selector.register(sock, selectors.EVENT_READ, ("tcp", self._owner, self, client))
+
+    def read(self, client: _TcpClient) -> list[bytes]:
+        """The complete frames that arrived from `client` ([] if none; it may be dropped)."""
+        try:
+            data = client.sock.recv(65536)
+        except (BlockingIOError, InterruptedError):
+            return []
+        except OSError:
+            data = b""
+        if not data:
+            self.drop(client)  # the peer closed the connection
+            return []
+        client.inbuf += data
+        return split_frames(client.inbuf)
+
+    def send_all(self, bufs: list[bytes]) -> None:
+        for client in list(self.clients):
+            client.outbuf += b"".join(bufs)
+        self.flush()
+
+    def flush(self) -> None:
+        """Hand pending bytes to the kernel; drop a client that stopped reading."""
+        for client in list(self.clients):
+            if client.outbuf:
+                try:
+                    sent = client.sock.send(client.outbuf)
+                    del client.outbuf[:sent]
+                except (BlockingIOError, InterruptedError):
+                    pass
+                except OSError:
+                    self.drop(client)
+                    continue
+            if len(client.outbuf) > _TCP_BACKLOG_BYTES:
+                self.drop(client)
+
+    def drop(self, client: _TcpClient) -> None:
+        if client in self.clients:
+            self.clients.remove(client)
+            with contextlib.suppress(KeyError, ValueError):
+                self._selector.unregister(client.sock)
+            client.sock.close()
+
+    def close(self) -> None:
+        for client in list(self.clients):
+            self.drop(client)
+        with contextlib.suppress(KeyError, ValueError):
+            self._selector.unregister(self.sock)
+        self.sock.close()
+
+
 class Simulator:
-    """N vehicles on UDP. Use as a context manager, or call `start()` and `stop()`."""
+    """N vehicles on UDP (and TCP). Use as a context manager, or `start()` and `stop()`."""
 
     def __init__(self, config: SimConfig) -> None:
         self.config = config
@@ -88,6 +202,7 @@ class Simulator:
         self.sim_time_ns = 0
         self._dt_ns = round(config.physics_dt_s * 1e9)
         self._links: list[list[_Link]] = []
+        self._tcp: list[_TcpLink] = []
         self._selector: selectors.BaseSelector | None = None
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
@@ -120,8 +235,11 @@ class Simulator:
                     )
                     links.append(_Link(cfg.bind_host, gport, gremote))
                 for link in links:
-                    self._selector.register(link.sock, selectors.EVENT_READ, (v, link))
+                    self._selector.register(link.sock, selectors.EVENT_READ, ("udp", v, link))
                 self._links.append(links)
+                if plan.tcp_base is not None:
+                    tport = plan.tcp_base + 10 * i if plan.tcp_base else 0
+                    self._tcp.append(_TcpLink(cfg.bind_host, tport, self._selector, v))
         except OSError:
             self._close_sockets()
             raise
@@ -140,6 +258,9 @@ class Simulator:
         self._close_sockets()
 
     def _close_sockets(self) -> None:
+        for tcp in self._tcp:
+            tcp.close()
+        self._tcp = []
         if self._selector is not None:
             self._selector.close()
             self._selector = None
@@ -158,11 +279,16 @@ class Simulator:
     def endpoints(self) -> list[Endpoint]:
         """Where each vehicle listens and sends."""
         out = []
-        for v, links in zip(self.vehicles, self._links, strict=True):
+        for i, (v, links) in enumerate(zip(self.vehicles, self._links, strict=True)):
             remotes = tuple(link.peers[0] for link in links if link.peers)
+            tcp_port = self._tcp[i].port if self._tcp else None
             out.append(
                 Endpoint(
-                    v.system_id, tuple(link.port for link in links), remotes, self.config.bind_host
+                    v.system_id,
+                    tuple(link.port for link in links),
+                    remotes,
+                    self.config.bind_host,
+                    tcp_port,
                 )
             )
         return out
@@ -211,18 +337,25 @@ class Simulator:
             self._flush()
 
     def _flush(self) -> None:
-        for v, links in zip(self.vehicles, self._links, strict=True):
+        for i, (v, links) in enumerate(zip(self.vehicles, self._links, strict=True)):
             if v.outbox:
                 out, v.outbox = v.outbox, []
                 for link in links:
                     link.send_all(out)
+                if self._tcp:
+                    self._tcp[i].send_all(out)
+            elif self._tcp:
+                self._tcp[i].flush()
 
     def _poll(self, timeout_s: float) -> None:
         """Receive and handle whatever has arrived (waiting up to `timeout_s`)."""
         if self._selector is None:
             return
         for key, _ in self._selector.select(timeout_s):
-            v, link = key.data
+            kind, v, link = key.data[:3]
+            if kind != "udp":
+                self._poll_tcp(key.data)
+                continue
             for _ in range(256):  # bounded: a flood cannot starve the clock
                 try:
                     data, addr = link.sock.recvfrom(65536)
@@ -238,6 +371,19 @@ class Simulator:
                     v.receive(data)
         with self.lock:
             self._flush()
+
+    def _poll_tcp(self, data: tuple) -> None:
+        kind, v, tcp = data[:3]
+        if kind == "tcp-listen":
+            tcp.accept()
+            return
+        frames = tcp.read(data[3])
+        if not frames or not v.alive:
+            return
+        with self.lock:
+            v.link_time_s = self.link_time_s
+            for frame in frames:
+                v.receive(frame)
 
     def _run(self) -> None:
         dt = self.config.physics_dt_s
