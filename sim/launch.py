@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import signal
 import threading
 import time
 from collections.abc import Callable
 
-from sim.config import FaultConfig, SimConfig, WindConfig
+from sim.config import FaultConfig, PortPlan, SimConfig, WindConfig
+from sim.personality import AUTOPILOTS
 from sim.server import Simulator
 
 __all__ = [
@@ -81,9 +83,20 @@ def config_from_options(
     link_loss_s: float | None = None,
     packet_loss: float = 0.0,
     kill: list[str] | None = None,
+    autopilot: str = "px4",
+    tcp_port: int | None = None,
 ) -> SimConfig:
     """A validated `SimConfig` from command-line values; ValueError with a one-line reason."""
     kwargs = {}
+    if autopilot not in AUTOPILOTS:
+        raise ValueError(f"--autopilot: {autopilot!r} is not one of {', '.join(AUTOPILOTS)}")
+    if tcp_port is not None:
+        last = tcp_port + 10 * (vehicles - 1)
+        if not (tcp_port == 0 or (tcp_port >= 1 and last <= 65535)):
+            raise ValueError(
+                f"--tcp: {tcp_port} is not a port (vehicle i listens on PORT+10*i, up to 65535)"
+            )
+        kwargs["ports"] = dataclasses.replace(PortPlan(), tcp_base=tcp_port)
     if home is not None:
         lat, lon, alt = parse_home(home)
         kwargs.update(home_lat_deg=lat, home_lon_deg=lon, home_alt_amsl_m=alt)
@@ -106,6 +119,7 @@ def config_from_options(
             kill_at_s=parse_kill(kill or [], vehicles),
         ),
         signing_key=parse_signing_key(signing_key) if signing_key else None,
+        autopilot=autopilot,
         **kwargs,
     )
 
@@ -124,7 +138,7 @@ def run_until_interrupted(
     with Simulator(config) as sim:
         for endpoint in sim.endpoints:
             echo(endpoint.describe())
-        echo(f"running at {config.speedup:g}x real time; Ctrl-C stops")
+        echo(f"running as {config.autopilot} at {config.speedup:g}x real time; Ctrl-C stops")
         t_end = None if duration_s is None else time.monotonic() + duration_s
         try:
             while not stop.is_set() and (t_end is None or time.monotonic() < t_end):

@@ -325,6 +325,20 @@ def sim_(
         list[str] | None,
         typer.Option(metavar="SYSID@SECONDS", help="That vehicle dies then (repeat)."),
     ] = None,
+    autopilot: Annotated[
+        str,
+        typer.Option(
+            metavar="px4|ardupilot",
+            help="Autopilot the vehicles play: modes, HEARTBEAT, mission numbering.",
+        ),
+    ] = "px4",
+    tcp: Annotated[
+        int | None,
+        typer.Option(
+            metavar="PORT",
+            help="Also serve MAVLink over TCP: vehicle i listens on PORT+10*i (SITL: 5760).",
+        ),
+    ] = None,
 ) -> None:
     """Run the built-in MAVLink vehicle simulator (PX4 SITL ports) until Ctrl-C."""
     from sim.launch import config_from_options, run_until_interrupted
@@ -344,12 +358,14 @@ def sim_(
             link_loss_s=link_loss_s,
             packet_loss=packet_loss,
             kill=kill,
+            autopilot=autopilot,
+            tcp_port=tcp,
         )
         run_until_interrupted(config, echo=typer.echo)
     except ValueError as err:
         _fail(str(err))
     except OSError as err:
-        _fail(f"--bind/ports: cannot open the vehicles' UDP ports on {bind} ({err.strerror})")
+        _fail(f"--bind/ports: cannot open the vehicles' ports on {bind} ({err.strerror})")
 
 
 @bench_app.command("sim")
@@ -560,6 +576,10 @@ def fly(
     speedup: Annotated[
         float, typer.Option(help="--sim: simulated seconds per wall second.")
     ] = 10.0,
+    sim_autopilot: Annotated[
+        str,
+        typer.Option(metavar="px4|ardupilot", help="--sim: the autopilot the vehicles play."),
+    ] = "px4",
     kill: Annotated[
         list[str] | None,
         typer.Option(
@@ -601,6 +621,10 @@ def fly(
         _fail("give --sim or --connect URL (one per vehicle), not both and not neither")
     if kill and not sim:
         _fail("--kill: faults are injected by the simulator; use it with --sim")
+    if sim_autopilot not in ("px4", "ardupilot"):
+        _fail(f"--sim-autopilot: {sim_autopilot!r} is not px4 or ardupilot")
+    if sim_autopilot != "px4" and not sim:
+        _fail("--sim-autopilot: the autopilot is the simulator's; use it with --sim")
     if not (math.isfinite(speedup) and 0 < speedup <= 200):
         _fail(f"--speedup: {speedup} is not in (0, 200]")
     if not (math.isfinite(time_limit) and time_limit > 0):
@@ -637,7 +661,12 @@ def fly(
         signing_key=key,
         land_timeout_s=max(60.0, 3600.0 / speedup) if sim else 600.0,
     )
-    meta = {"sim": str(sim), "speedup": f"{speedup:g}" if sim else "", "argv": " ".join(sys.argv)}
+    meta = {
+        "sim": str(sim),
+        "speedup": f"{speedup:g}" if sim else "",
+        "sim_autopilot": sim_autopilot if sim else "",
+        "argv": " ".join(sys.argv),
+    }
     with contextlib.ExitStack() as stack:
         urls = list(connect or [])
         if sim:
@@ -653,6 +682,7 @@ def fly(
                 ),
                 signing_key=key,
                 ports=PortPlan.ephemeral(),
+                autopilot=sim_autopilot,
             )
             simulator = stack.enter_context(Simulator(config))
             urls = [e.url for e in simulator.endpoints]

@@ -89,6 +89,8 @@ def test_signed_flight(tmp_path):
         (["--sim", "--connect", "udpin:0.0.0.0:14550"], "not both"),
         (["--kill", "a@3", "--connect", "udpin:0.0.0.0:14550"], "--kill"),
         (["--sim", "--speedup", "0"], "--speedup"),
+        (["--sim", "--sim-autopilot", "inav"], "--sim-autopilot"),
+        (["--sim-autopilot", "ardupilot", "--connect", "udpin:0.0.0.0:14550"], "--sim-autopilot"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):

@@ -39,6 +39,9 @@ def test_bench_sim_json_has_the_figures() -> None:
         (["--kill", "3@10"], "--kill"),
         (["--kill", "1-10"], "--kill"),
         (["--link-loss-s", "0"], "--link-loss-s"),
+        (["--autopilot", "inav"], "--autopilot"),
+        (["--tcp", "70000"], "--tcp"),
+        (["--vehicles", "3", "--tcp", "65520"], "--tcp"),
     ],
 )
 def test_sim_bad_input_is_one_line_and_exit_2(args: list[str], field: str) -> None:
@@ -76,7 +79,11 @@ def test_options_become_a_config() -> None:
     assert cfg.wind.speed_m_s == 5 and cfg.wind.from_deg == 90 and cfg.signing_key == b"\xab" * 32
     assert cfg.faults.link_loss_timeout_s == 7 and cfg.vehicles == 3
     assert cfg.faults.kill_at_s == {1: 30.5}
+    assert cfg.autopilot == "px4" and cfg.ports.tcp_base is None
     assert parse_home("1.5,2.5") == (1.5, 2.5, 0.0)
+    cfg = config_from_options(vehicles=2, autopilot="ardupilot", tcp_port=5760)
+    assert cfg.autopilot == "ardupilot" and cfg.ports.tcp_base == 5760
+    assert cfg.ports.offboard_bind_base == PortPlan().offboard_bind_base  # UDP as before
 
 
 def test_run_prints_one_line_per_vehicle() -> None:
@@ -91,3 +98,14 @@ def test_run_prints_one_line_per_vehicle() -> None:
     vehicle_lines = [line for line in lines if line.startswith("vehicle")]
     assert [line.split()[2] for line in vehicle_lines] == ["1:", "2:", "3:"]
     assert all("udp" in line for line in vehicle_lines)
+
+
+def test_run_with_tcp_prints_the_tcp_ports() -> None:
+    lines: list[str] = []
+    cfg = SimConfig(vehicles=2, autopilot="ardupilot", ports=PortPlan(
+        offboard_bind_base=0, offboard_remote_base=None, gcs_bind_base=None,
+        gcs_remote_port=None, tcp_base=0,
+    ))  # fmt: skip
+    run_until_interrupted(cfg, echo=lines.append, duration_s=0.3)
+    vehicle_lines = [line for line in lines if line.startswith("vehicle")]
+    assert len(vehicle_lines) == 2 and all(", tcp " in line for line in vehicle_lines)
