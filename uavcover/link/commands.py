@@ -5,7 +5,9 @@ COMMAND_ACK for it comes from the vehicle, at most `retries` times `timeout_s` a
 (MAVSDK's 0.5 s, 3 retries); MAV_RESULT_IN_PROGRESS extends the wait to 3 s. A refusal
 raises `CommandError` carrying the result and the STATUSTEXT the vehicle sent with it.
 Modes are set with MAV_CMD_DO_SET_MODE in the vehicle's own encoding (PX4 main/sub mode
-or ArduPilot mode number, from its HEARTBEAT's autopilot field).
+or ArduPilot mode number, from its HEARTBEAT's autopilot field). On ArduPilot a mission
+starts with AUTO plus MAV_CMD_MISSION_START (ArduCopter on the ground flies AUTO only
+after it), and RTL and land are the RTL and LAND modes.
 """
 
 from __future__ import annotations
@@ -78,6 +80,10 @@ def _autopilot(link: Link, sysid: int) -> int:
     return state.autopilot if state is not None else M.MAV_AUTOPILOT_PX4
 
 
+def _ardupilot(link: Link, sysid: int) -> bool:
+    return _autopilot(link, sysid) == M.MAV_AUTOPILOT_ARDUPILOTMEGA
+
+
 def set_mode(link: Link, sysid: int, mode: str) -> None:
     """Switch to a named mode (HOLD, MISSION, RTL, LAND, OFFBOARD, TAKEOFF, ...)."""
     try:
@@ -125,18 +131,38 @@ def takeoff(link: Link, sysid: int, alt_rel_m: float) -> None:
 
 
 def start_mission(link: Link, sysid: int) -> None:
-    """Fly the uploaded mission from its current item (mission mode, as MAVSDK does)."""
+    """Fly the uploaded mission from its current item (mission mode, as MAVSDK does).
+
+    ArduPilot: AUTO, then MAV_CMD_MISSION_START, without which ArduCopter armed on the
+    ground stays put in AUTO (its `auto_armed`; no RC throttle is raised here).
+    """
     set_mode(link, sysid, "MISSION")
+    if _ardupilot(link, sysid):
+        command(link, sysid, M.MAV_CMD_MISSION_START, 0, 0, name="mission start")
 
 
 def rtl(link: Link, sysid: int) -> None:
-    """Return to launch and land."""
+    """Return to launch and land (ArduPilot: RTL mode)."""
+    if _ardupilot(link, sysid):
+        set_mode(link, sysid, "RTL")
+        return
     command(link, sysid, M.MAV_CMD_NAV_RETURN_TO_LAUNCH, name="RTL")
 
 
 def land(link: Link, sysid: int) -> None:
-    """Land where it is."""
+    """Land where it is (ArduPilot: LAND mode)."""
+    if _ardupilot(link, sysid):
+        set_mode(link, sysid, "LAND")
+        return
     command(link, sysid, M.MAV_CMD_NAV_LAND, 0, 0, 0, math.nan, math.nan, math.nan, math.nan)
+
+
+def arm_for_flight(link: Link, sysid: int) -> None:
+    """Arm to fly: on ArduPilot first GUIDED, as ArduCopter arms only in some modes (not
+    AUTO, RTL or LAND: "Mode not armable"); PX4 arms in any mode it is in."""
+    if _ardupilot(link, sysid):
+        set_mode(link, sysid, "OFFBOARD")  # GUIDED
+    arm(link, sysid)
 
 
 def change_speed(link: Link, sysid: int, speed_m_s: float) -> None:

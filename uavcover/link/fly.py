@@ -3,8 +3,11 @@
 Modes:
 
 - static: plan as `uavcover plan` does (with the flown planner), upload each vehicle's
-  mission, verify it by downloading it back, set item 0 current, arm, start (the
-  mission's NAV_TAKEOFF is the takeoff), monitor.
+  mission, verify it by downloading it back, set its first item current, arm, start (the
+  mission's NAV_TAKEOFF is the takeoff), monitor. On ArduPilot (HEARTBEAT.autopilot) the
+  mission goes up with a home placeholder at seq 0 and the plan from seq 1
+  (`mission.for_autopilot`), seq 0 is left out of the verification, seq 1 is made
+  current, and the vehicle arms in GUIDED and starts with AUTO + MISSION_START.
 - reactive: arm, take off to the mission altitude, switch to offboard; then each decision
   step the ground maps each vehicle's reported position to its cell, builds the
   planner's environment from what the team has actually covered (`envstate`), runs the
@@ -283,14 +286,20 @@ class Flight:
 
     def _upload_and_start(self, v: _Vehicle) -> None:
         t0 = time.monotonic()
-        resent = mc.upload_verified(v.link, v.sysid, v.items, self.options.timeouts)
+        autopilot = v.state.autopilot
+        launch = self.mission.team[v.index].launch
+        home = (launch[0], launch[1], v.state.home_alt_amsl_m or 0.0)
+        wire = mc.for_autopilot(v.items, autopilot, home)
+        skip_home = mc.home_at_seq0(autopilot)
+        resent = mc.upload_verified(v.link, v.sysid, wire, self.options.timeouts, skip_home)
         self.log.say(
-            f"{v.vehicle_id}: uploaded and verified {len(v.items)} items "
-            f"in {time.monotonic() - t0:.2f} s ({resent} resent)"
+            f"{v.vehicle_id}: uploaded and verified {len(v.items)} items"
+            + (" after home at seq 0" if skip_home else "")
+            + f" in {time.monotonic() - t0:.2f} s ({resent} resent)"
         )
-        mc.set_current(v.link, v.sysid, 0, self.options.timeouts)
+        mc.set_current(v.link, v.sysid, mc.first_seq(autopilot), self.options.timeouts)
         if not v.state.armed:
-            cmd.arm(v.link, v.sysid)
+            cmd.arm_for_flight(v.link, v.sysid)
             self.log.say(f"{v.vehicle_id}: armed")
         cmd.start_mission(v.link, v.sysid)
         v.done = False
@@ -301,7 +310,7 @@ class Flight:
         alt = self.mission.altitude_m
 
         def launch(v: _Vehicle) -> None:
-            cmd.arm(v.link, v.sysid)
+            cmd.arm_for_flight(v.link, v.sysid)
             self.log.say(f"{v.vehicle_id}: armed")
             cmd.takeoff(v.link, v.sysid, alt)
             cmd.change_speed(v.link, v.sysid, self.mission.speed_m_s)

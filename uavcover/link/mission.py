@@ -11,10 +11,16 @@ a later one is served too (the vehicle decides the order); a repeated final item
 the ACK again from a vehicle that lost it. Any error ACK ends the transfer with a
 `MissionTransferError` naming the MAV_MISSION_RESULT and the item it came after. An
 upload is checked by downloading it back (`verify`).
+
+ArduPilot keeps its home at mission seq 0: `for_autopilot` puts a home placeholder there
+and the planned items from seq 1 (as MAVSDK's plan importer and Mission Planner do), the
+vehicle stores its own home over the placeholder, so `verify(..., skip_home=True)`
+compares everything but seq 0, and the mission is started from seq 1 (`first_seq`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import struct
 import time
@@ -28,6 +34,41 @@ from uavcover.mission.items import MissionItem
 
 M = mavlink
 MISSION = 0
+
+
+def home_at_seq0(autopilot: int) -> bool:
+    """Whether this autopilot (HEARTBEAT.autopilot) keeps its home at mission seq 0."""
+    return autopilot == M.MAV_AUTOPILOT_ARDUPILOTMEGA
+
+
+def first_seq(autopilot: int) -> int:
+    """The seq a mission starts from on this autopilot: 1 on ArduPilot (0 is home), else 0."""
+    return 1 if home_at_seq0(autopilot) else 0
+
+
+def for_autopilot(
+    items: Sequence[MissionItem], autopilot: int, home: tuple[float, float, float]
+) -> list[MissionItem]:
+    """The planned `items` as `autopilot` numbers a mission on the wire.
+
+    ArduPilot (MAV_AUTOPILOT_ARDUPILOTMEGA): a home placeholder at seq 0 -- NAV_WAYPOINT in
+    MAV_FRAME_GLOBAL_INT at `home` = (lat_deg, lon_deg, alt_amsl_m), current -- then the
+    items renumbered from 1 (not current). The vehicle replaces the placeholder with its
+    own home. Any other autopilot: the items renumbered from 0, the first one current.
+    An empty mission stays empty (uploading it clears the vehicle's).
+    """
+    if not items:
+        return []
+    if not home_at_seq0(autopilot):
+        return [dataclasses.replace(it, seq=i, current=int(i == 0)) for i, it in enumerate(items)]
+    lat_deg, lon_deg, alt_amsl_m = home
+    placeholder = MissionItem(
+        0, M.MAV_FRAME_GLOBAL_INT, M.MAV_CMD_NAV_WAYPOINT, 1, 1, 0.0, 0.0, 0.0, 0.0,
+        round(lat_deg * 1e7), round(lon_deg * 1e7), float(alt_amsl_m),
+    )  # fmt: skip
+    return [placeholder] + [
+        dataclasses.replace(it, seq=i, current=0) for i, it in enumerate(items, start=1)
+    ]
 
 
 @dataclass(frozen=True)
@@ -275,12 +316,18 @@ def _same(a: float, b: float) -> bool:
     return _f32(a) == _f32(b)
 
 
-def differences(sent: Sequence[MissionItem], stored: Sequence[MissionItem]) -> list[str]:
-    """What differs between two missions, item by item ([] when equal)."""
+def differences(
+    sent: Sequence[MissionItem], stored: Sequence[MissionItem], skip_home: bool = False
+) -> list[str]:
+    """What differs between two missions, item by item ([] when equal).
+
+    skip_home: seq 0 is the vehicle's home, which it rewrites (ArduPilot): not compared.
+    """
     if len(sent) != len(stored):
         return [f"{len(stored)} items stored, {len(sent)} sent"]
     out = []
-    for a, b in zip(sent, stored, strict=True):
+    start = 1 if skip_home else 0
+    for a, b in zip(sent[start:], stored[start:], strict=True):
         for name in ("frame", "command", "autocontinue", "x", "y"):
             if getattr(a, name) != getattr(b, name):
                 out.append(
@@ -295,20 +342,31 @@ def differences(sent: Sequence[MissionItem], stored: Sequence[MissionItem]) -> l
 
 
 def verify(
-    link: Link, sysid: int, items: Sequence[MissionItem], timeouts: Timeouts = Timeouts()
+    link: Link,
+    sysid: int,
+    items: Sequence[MissionItem],
+    timeouts: Timeouts = Timeouts(),
+    skip_home: bool = False,
 ) -> None:
-    """Download the mission back and compare it item by item; MissionTransferError if not equal."""
-    diffs = differences(items, download(link, sysid, MISSION, timeouts))
+    """Download the mission back and compare it item by item; MissionTransferError if not equal.
+
+    skip_home: seq 0 is home and not compared (ArduPilot; see `for_autopilot`).
+    """
+    diffs = differences(items, download(link, sysid, MISSION, timeouts), skip_home)
     if diffs:
         raise MissionTransferError(sysid, "verify", "MISMATCH", None, "; ".join(diffs[:3]))
 
 
 def upload_verified(
-    link: Link, sysid: int, items: Sequence[MissionItem], timeouts: Timeouts = Timeouts()
+    link: Link,
+    sysid: int,
+    items: Sequence[MissionItem],
+    timeouts: Timeouts = Timeouts(),
+    skip_home: bool = False,
 ) -> int:
-    """Upload, then verify; retransmissions it took."""
+    """Upload, then verify (skip_home: not seq 0); retransmissions it took."""
     resent = upload(link, sysid, items, MISSION, timeouts)
-    verify(link, sysid, items, timeouts)
+    verify(link, sysid, items, timeouts, skip_home)
     return resent
 
 
