@@ -70,11 +70,17 @@ def test_quick_reproduce_of_tables_1_and_4_and_resume(tmp_path) -> None:
     assert "Table 1" in text and "Table 4" in text and "40.86" in text and "wind 40 %" in text
     assert "EMAC / NRL" in text
     finished = sorted(p.name for p in (work / "rows").iterdir())
-    assert len(finished) == 6 + 13
+    assert len(finished) == 7 + 13
     row = json.loads((work / "rows" / "t1-iql.json").read_text())
     assert row["paper"] == 40.86 and row["trials"] == 4 and row["train_s"] > 0
     policies = {p.name for p in (work / "policies").glob("*.pt")}
-    assert policies == {"t1-emac.pt", "t1-emac-paper.pt", "t1-iac.pt", "t1-iql.pt"}
+    assert policies == {
+        "t1-emac.pt",
+        "t1-emac-paper.pt",
+        "t1-iac.pt",
+        "t1-iac-ppo.pt",
+        "t1-iql.pt",
+    }
     # resuming touches nothing: rows and policies are reused
     stamp = (work / "rows" / "t1-iql.json").stat().st_mtime_ns
     again = runner.invoke(app, args)

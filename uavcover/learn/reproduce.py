@@ -65,6 +65,7 @@ def policies(algo: str) -> dict[str, tuple[str, dict[str, Any]]]:
         "t1-emac": (algo, {}),
         "t1-emac-paper": ("emac", {}),
         "t1-iac": ("iac", {}),
+        "t1-iac-ppo": ("iac-ppo", {}),
         "t1-iql": ("iql", {}),
     }
     for n in (2, 4, 8):
@@ -88,7 +89,8 @@ def rows() -> list[Row]:
     """Every row of tables 1-5 (DESIGN.md's "The paper's results")."""
     out = [
         Row(1, "IQL", 40.86, "iql", "t1-iql", paper_coverage=0.99),
-        Row(1, "IAC", 18.43, "iac", "t1-iac", paper_coverage=1.00),
+        Row(1, "IAC (paper algorithm)", 18.43, "iac", "t1-iac", paper_coverage=1.00),
+        Row(1, "IAC (iac-ppo)", 18.43, "iac", "t1-iac-ppo", paper_coverage=1.00),
         Row(1, "NRL", 19.80, "nrl", paper_coverage=1.00),
         Row(1, "EMAC (paper algorithm)", 15.91, "emac", "t1-emac-paper", paper_coverage=1.00),
         Row(1, "EMAC (shipped variant)", 15.91, "emac", "t1-emac", paper_coverage=1.00),
@@ -274,12 +276,24 @@ def _trend_notes(table: int, rs: list[dict[str, Any]]) -> list[str]:
     """Where our trend agrees or differs with the paper's."""
     by = {r["label"]: r["completion_time_mean"] for r in rs}
     notes = []
-    if table == 1 and {"IQL", "IAC", "NRL", "EMAC (shipped variant)"} <= set(by):
-        e, iac, iql, nrl = by["EMAC (shipped variant)"], by["IAC"], by["IQL"], by["NRL"]
+    if table == 1 and {"IQL", "IAC (iac-ppo)", "NRL", "EMAC (shipped variant)"} <= set(by):
+        e, iac, iql, nrl = (
+            by["EMAC (shipped variant)"],
+            by["IAC (iac-ppo)"],
+            by["IQL"],
+            by["NRL"],
+        )
         order = "holds" if e < iac < iql else "differs"
         notes.append(
-            f"Paper ordering EMAC < IAC < IQL {order} (ours {e:.2f} / {iac:.2f} / {iql:.2f})."
+            f"Paper ordering EMAC < IAC < IQL {order} with EMAC and IAC trained alike "
+            f"(emac-ppo, iac-ppo): {e:.2f} / {iac:.2f} / {iql:.2f}."
         )
+        if {"EMAC (paper algorithm)", "IAC (paper algorithm)"} <= set(by):
+            ep, ip = by["EMAC (paper algorithm)"], by["IAC (paper algorithm)"]
+            notes.append(
+                f"With the paper's Monte-Carlo training EMAC {ep:.2f} and IAC {ip:.2f}: "
+                "neither learns within this budget (docs/learning.md says why)."
+            )
         notes.append(f"EMAC / NRL = {e / nrl:.2f} (paper 0.80).")
         if "frontier (not in the paper)" in by:
             f = by["frontier (not in the paper)"]
