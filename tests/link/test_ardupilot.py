@@ -71,6 +71,40 @@ def test_differences_can_skip_home() -> None:
     ]
 
 
+def test_compact_comparison_accepts_what_arducopter_stores_back() -> None:
+    """AP_Mission keeps a compact item: frame 6 comes back as 3, a waypoint's radius and
+    NaN yaw as 0. Compared strictly that is a mismatch; compactly it is the same plan."""
+    wire = mc.for_autopilot(_plan(), AP, HOME)
+    stored = [wire[0]] + [
+        MissionItem(
+            it.seq,
+            {6: 3, 5: 0}.get(it.frame, it.frame),
+            it.command,
+            it.current,
+            it.autocontinue,
+            it.param1,
+            0.0,
+            0.0,
+            0.0,
+            it.x,
+            it.y,
+            it.z,
+        )
+        for it in wire[1:]
+    ]
+    assert mc.differences(wire, stored, skip_home=True)  # strict: frames and params differ
+    assert mc.differences(wire, stored, skip_home=True, compact=True) == []
+    moved = list(stored)
+    moved[2] = MissionItem(2, 3, 16, 0, 1, 5.0, 0, 0, 0, moved[2].x, moved[2].y, 35.0)
+    assert [d.split(":")[0] for d in mc.differences(wire, moved, True, compact=True)] == [
+        "item 2 param1",
+        "item 2 z",
+    ]
+    frame = list(stored)
+    frame[1] = MissionItem(1, 10, 22, 0, 1, 0, 0, 0, 0, frame[1].x, frame[1].y, 20)
+    assert mc.differences(wire, frame, True, compact=True) == ["item 1 frame: sent 6, stored 10"]
+
+
 @pytest.fixture
 def ap_sim():
     config = SimConfig(autopilot="ardupilot", speedup=20.0, ports=PortPlan.ephemeral())

@@ -291,7 +291,9 @@ class Flight:
         home = (launch[0], launch[1], v.state.home_alt_amsl_m or 0.0)
         wire = mc.for_autopilot(v.items, autopilot, home)
         skip_home = mc.home_at_seq0(autopilot)
-        resent = mc.upload_verified(v.link, v.sysid, wire, self.options.timeouts, skip_home)
+        resent = mc.upload_verified(
+            v.link, v.sysid, wire, self.options.timeouts, skip_home, compact=skip_home
+        )
         self.log.say(
             f"{v.vehicle_id}: uploaded and verified {len(v.items)} items"
             + (" after home at seq 0" if skip_home else "")

@@ -316,24 +316,42 @@ def _same(a: float, b: float) -> bool:
     return _f32(a) == _f32(b)
 
 
+#: A frame and its "_INT" twin (MAV_FRAME_GLOBAL 0 / GLOBAL_INT 5, RELATIVE_ALT 3 / 6,
+#: TERRAIN_ALT 10 / 11): the same frame, as a vehicle that stores a compact form reports it.
+_FRAME_TWIN = {5: 0, 6: 3, 11: 10}
+
+
 def differences(
-    sent: Sequence[MissionItem], stored: Sequence[MissionItem], skip_home: bool = False
+    sent: Sequence[MissionItem],
+    stored: Sequence[MissionItem],
+    skip_home: bool = False,
+    compact: bool = False,
 ) -> list[str]:
     """What differs between two missions, item by item ([] when equal).
 
     skip_home: seq 0 is the vehicle's home, which it rewrites (ArduPilot): not compared.
+    compact: the vehicle stores a compact form of each item (ArduPilot's AP_Mission) and
+    downloads it back as such: a frame equals its _INT twin, and of the four params only
+    param1 (e.g. a waypoint's hold time) is kept, so only it is compared.
     """
     if len(sent) != len(stored):
         return [f"{len(stored)} items stored, {len(sent)} sent"]
     out = []
     start = 1 if skip_home else 0
     for a, b in zip(sent[start:], stored[start:], strict=True):
-        for name in ("frame", "command", "autocontinue", "x", "y"):
+        if compact:
+            same_frame = _FRAME_TWIN.get(a.frame, a.frame) == _FRAME_TWIN.get(b.frame, b.frame)
+        else:
+            same_frame = a.frame == b.frame
+        if not same_frame:
+            out.append(f"item {a.seq} frame: sent {a.frame}, stored {b.frame}")
+        for name in ("command", "autocontinue", "x", "y"):
             if getattr(a, name) != getattr(b, name):
                 out.append(
                     f"item {a.seq} {name}: sent {getattr(a, name)}, stored {getattr(b, name)}"
                 )
-        for name in ("param1", "param2", "param3", "param4", "z"):
+        params = ("param1", "z") if compact else ("param1", "param2", "param3", "param4", "z")
+        for name in params:
             if not _same(getattr(a, name), getattr(b, name)):
                 out.append(
                     f"item {a.seq} {name}: sent {getattr(a, name)}, stored {getattr(b, name)}"
@@ -347,12 +365,14 @@ def verify(
     items: Sequence[MissionItem],
     timeouts: Timeouts = Timeouts(),
     skip_home: bool = False,
+    compact: bool = False,
 ) -> None:
     """Download the mission back and compare it item by item; MissionTransferError if not equal.
 
-    skip_home: seq 0 is home and not compared (ArduPilot; see `for_autopilot`).
+    skip_home: seq 0 is home and not compared (ArduPilot; see `for_autopilot`); compact:
+    the vehicle stores a compact form (ArduPilot; see `differences`).
     """
-    diffs = differences(items, download(link, sysid, MISSION, timeouts), skip_home)
+    diffs = differences(items, download(link, sysid, MISSION, timeouts), skip_home, compact)
     if diffs:
         raise MissionTransferError(sysid, "verify", "MISMATCH", None, "; ".join(diffs[:3]))
 
@@ -363,10 +383,12 @@ def upload_verified(
     items: Sequence[MissionItem],
     timeouts: Timeouts = Timeouts(),
     skip_home: bool = False,
+    compact: bool = False,
 ) -> int:
-    """Upload, then verify (skip_home: not seq 0); retransmissions it took."""
+    """Upload, then verify (skip_home: not seq 0; compact: see `differences`); the
+    retransmissions it took."""
     resent = upload(link, sysid, items, MISSION, timeouts)
-    verify(link, sysid, items, timeouts, skip_home)
+    verify(link, sysid, items, timeouts, skip_home, compact)
     return resent
 
 
