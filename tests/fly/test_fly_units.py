@@ -60,3 +60,29 @@ def test_flight_env_marks_what_was_covered_and_places_the_agents():
     seen = env.seen_map()[0]
     assert seen[:, :5].all()
     assert env.remaining[0] == int((env.needed_map()[0] & ~seen).sum())
+
+
+def test_a_replan_that_leaves_cells_unseen_falls_back_to_the_next_planner(tmp_path):
+    """A random walk does not cover the field in 40 steps; the lawnmower does: the re-plan
+    flies the lawnmower's plan and the log says why."""
+    import dataclasses
+
+    from uavcover.link.fly import Flight, FlyOptions, _Vehicle
+    from uavcover.link.telemetry import VehicleState
+
+    m = dataclasses.replace(load_mission(TINY), planners=["random", "lawnmower"], max_steps=40)
+    flight = Flight(m, [], tmp_path / "run", FlyOptions(mode="static"))
+    assert flight.planner_name == "random"
+    alive = [
+        _Vehicle(i, t.id, i + 1, None, VehicleState(i + 1))  # type: ignore[arg-type]
+        for i, t in enumerate(m.team)
+    ]
+    used, episodes = flight._replan_paths(alive)
+    assert used == "lawnmower"
+    assert episodes.coverage[0] == 1.0
+    flight.log.finish({})
+    from mcap.reader import make_reader
+
+    with open(tmp_path / "run" / "flight.mcap", "rb") as fh:
+        said = [m.data.decode() for _, _, m in make_reader(fh).iter_messages(topics=["/log"])]
+    assert any("re-plan 0 with random leaves" in s and "next planner" in s for s in said)

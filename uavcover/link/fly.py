@@ -475,15 +475,7 @@ class Flight:
             + ", ".join(v.vehicle_id for v in alive),
             "warning",
         )
-        env = flight_env(
-            self.config, self.site, [self.site.sensors[v.index] for v in alive],
-            [self._cell_of(v) for v in alive], self.tracker.covered, self.mission.max_steps,
-        )  # fmt: skip
-        planner = self._make(self.planner_name)
-        planner.reset(env)
-        while not env.done.all():
-            env.step(planner(env))
-        episodes = collect(env, np.array([env.t]))
+        used, episodes = self._replan_paths(alive)
         missions = []
         for v, path in zip(alive, episodes.paths(0), strict=True):
             launch = self.mission.team[v.index].launch
@@ -491,7 +483,7 @@ class Flight:
                 path, self.site.grid, launch, self.mission.altitude_m, self.mission.speed_m_s
             )
             missions.append(VehicleMission(v.vehicle_id, v.sysid, items, cells, launch))
-        name = f"{self.planner_name}-replan-{self.result.replans}"
+        name = f"{used}-replan-{self.result.replans}"
         try:  # a re-plan meets the same safety check as the plan before it is uploaded
             check_missions(
                 name, missions, self.site, episodes.trail[0], episodes.trail_active[0],
@@ -504,6 +496,37 @@ class Flight:
             v.items = m.items
         self.log.plans({name: missions})
         self._each(self._upload_and_start, alive)
+
+    def _replan_paths(self, alive: list[_Vehicle]) -> tuple[str, Any]:
+        """Plan the uncovered cells among `alive` with the flown planner; if its plan does
+        not cover them within max_steps, with the mission's other planners in order (then
+        frontier): a field crew would rather fly another planner's full plan than one
+        that leaves cells unseen. Returns (planner used, its episodes)."""
+        names = [self.planner_name] + [
+            n for n in [*self.mission.planners, "frontier"] if n != self.planner_name
+        ]
+        best = None
+        for name in dict.fromkeys(names):
+            env = flight_env(
+                self.config, self.site, [self.site.sensors[v.index] for v in alive],
+                [self._cell_of(v) for v in alive], self.tracker.covered, self.mission.max_steps,
+            )  # fmt: skip
+            planner = self._make(name)
+            planner.reset(env)
+            while not env.done.all():
+                env.step(planner(env))
+            left = int(env.remaining[0])
+            if best is None or left < best[0]:
+                best = (left, name, collect(env, np.array([env.t])))
+            if left == 0:
+                break
+            self.log.say(
+                f"re-plan {self.result.replans} with {name} leaves {left} cells unseen after "
+                f"{env.t} steps; trying the next planner",
+                "warning",
+            )
+        assert best is not None
+        return best[1], best[2]
 
     # -- reactive ------------------------------------------------------------------------
 
