@@ -11,8 +11,8 @@ from uavcover.planners import get_planner, rollout
 
 
 def test_the_shipped_policies_are_listed() -> None:
-    assert {"emac-16", "emac-het20", "iac-16", "iql-16"} <= set(builtin_names())
-    assert resolve_policy("builtin") == resolve_policy("builtin:emac-16")
+    assert {"emac-16", "emac-het20", "emac-mission", "iac-16", "iql-16"} <= set(builtin_names())
+    assert resolve_policy("builtin") == resolve_policy("builtin:emac-mission")
 
 
 @pytest.mark.parametrize(
@@ -23,6 +23,8 @@ def test_the_shipped_policies_are_listed() -> None:
         ("iac-16", TaskConfig()),
         ("iql-16", TaskConfig()),
         ("emac-16", TaskConfig(size=(12, 30), agents=6, sensors=(5, 5, 7, 7, 9, 11))),
+        ("emac-mission", TaskConfig(size=24, sensors=(5, 5, 7), max_steps=225)),
+        ("emac-mission", TaskConfig(size=(20, 30), agents=5, sensors=(3, 5, 5, 7, 9))),
     ],
 )
 def test_builtin_policies_load_and_act(name: str, task: TaskConfig) -> None:
@@ -42,3 +44,20 @@ def test_the_shipped_emac_beats_random_walks_on_the_default_task() -> None:
     walk = rollout(CoverageEnv(task, 50), get_planner("random", seed=0), seeds=0)
     assert emac.completion_time.mean() < 0.5 * walk.completion_time.mean()
     assert emac.coverage.min() == 1.0
+
+
+def test_the_shipped_emac_beats_nrl_and_iac_beats_iql_on_paired_seeds() -> None:
+    """Table 1's ordering on 30 paired trials of the default task (the 100-trial figures
+    are in docs/learning.md); deterministic: greedy policies, fixed seeds."""
+    import uavcover.learn  # noqa: F401  (registers the learned planners)
+
+    task = TaskConfig()
+
+    def mean_time(name: str, **options) -> float:
+        ep = rollout(CoverageEnv(task, 30), get_planner(name, **options), seeds=0)
+        return float(ep.completion_time.mean())
+
+    emac = mean_time("emac", policy="builtin:emac-16")
+    iac = mean_time("iac", policy="builtin:iac-16")
+    iql = mean_time("iql", policy="builtin:iql-16")
+    assert emac < mean_time("nrl") and emac < iac < iql

@@ -34,7 +34,9 @@ from uavcover.learn.networks import (
 from uavcover.learn.shield import shielded_actions
 
 BUILTIN_PREFIX = "builtin:"
-DEFAULT_BUILTIN = "builtin:emac-16"
+#: What a mission's `policy: builtin` means: the policy trained for mission-sized areas
+#: (24 x 24, sensors 5, 5, 7), which plans real areas far better than emac-16 does.
+DEFAULT_BUILTIN = "builtin:emac-mission"
 
 
 def builtin_names() -> list[str]:
@@ -46,7 +48,7 @@ def builtin_names() -> list[str]:
 
 
 def resolve_policy(spec: str) -> Path:
-    """The checkpoint file of a policy spec: `builtin:NAME`, `builtin` (= builtin:emac-16,
+    """The checkpoint file of a policy spec: `builtin:NAME`, `builtin` (= builtin:emac-mission,
     the default of mission files) or a path."""
     if spec == "builtin":
         spec = DEFAULT_BUILTIN
