@@ -188,3 +188,32 @@ def test_safety_check_catches_two_vehicles_in_one_cell(small):
         MissionError, match=r"vehicles scout-1, mapper-1 share cell \(5, 6\) at step 1"
     ):
         check_missions("hand", ms, site, trail, np.ones((2, 2), bool), 5, 120, 1000)
+
+
+def test_a_replan_in_the_air_is_checked_from_where_the_vehicle_is(small):
+    """The first leg of a re-plan starts at the vehicle's position, not at its launch: a
+    launch beyond a no-fly zone is no reason to refuse it (the return leg still counts)."""
+    mission, site = small
+    free = site.area & ~site.obstacles
+    zone = site.no_fly_local[0]
+    for r in np.flatnonzero(site.obstacles.any(axis=1)):  # a row whose centre line crosses it
+        c = int(np.flatnonzero(site.obstacles[r])[0])
+        row = np.flatnonzero(free[r])
+        left, right = row[row < c], row[row > c]
+        ends = site.grid.cell_centre_local(np.array([[r, left.max()], [r, right.min()]]))
+        if shapely.LineString(ends).intersects(zone):
+            break
+    else:
+        raise AssertionError("no row of the fixture crosses its no-fly zone")
+    path = np.array([[r, right.min()], [r, right.min() + 1]])
+    v = mission.team[0]
+    items, cells = build_items(path, site.grid, v.launch, mission.altitude_m, mission.speed_m_s)
+    beyond = tuple(site.grid.cell_to_geo(np.array([[r, left.max()]]))[0])  # across the zone
+    here = tuple(site.grid.cell_to_geo(path[:1])[0])
+    trail, live = path[:, None, :], np.ones((len(path), 1), bool)
+    from_launch = VehicleMission(v.id, 1, items, cells, beyond)
+    with pytest.raises(MissionError, match="the transit from launch crosses"):
+        check_missions("hand", [from_launch], site, trail, live, 5, 120, 1000)
+    in_the_air = VehicleMission(v.id, 1, items, cells, beyond, start=here)
+    with pytest.raises(MissionError, match="the return to launch crosses"):
+        check_missions("hand", [in_the_air], site, trail, live, 5, 120, 1000)

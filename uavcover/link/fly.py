@@ -305,6 +305,10 @@ class Flight:
             self.log.say(f"{v.vehicle_id}: armed")
         cmd.start_mission(v.link, v.sysid)
         v.done = False
+        # progress counts from the new mission: a vehicle that waited on the ground for
+        # it has not moved for a while, and that is not a stall
+        if v.state.fix is not None:
+            v.last_move_ms, v.last_move_pos = v.state.fix.boot_ms, None
         self.log.say(f"{v.vehicle_id}: mode MISSION")
 
     def _start_reactive(self) -> None:
@@ -401,6 +405,7 @@ class Flight:
                 if not v.done:
                     self.log.say(f"{v.vehicle_id}: landed")
                 v.done = True
+                v.airborne = False  # until it takes off again (a re-plan may send it up)
         return newly
 
     def _lose(self, v: _Vehicle, why: str) -> None:
@@ -482,7 +487,10 @@ class Flight:
             items, cells = build_items(
                 path, self.site.grid, launch, self.mission.altitude_m, self.mission.speed_m_s
             )
-            missions.append(VehicleMission(v.vehicle_id, v.sysid, items, cells, launch))
+            # in the air it flies on from where it is (its takeoff item only climbs there)
+            f = v.state.fix
+            start = (f.lat_deg, f.lon_deg) if v.airborne and f is not None else None
+            missions.append(VehicleMission(v.vehicle_id, v.sysid, items, cells, launch, start))
         name = f"{used}-replan-{self.result.replans}"
         try:  # a re-plan meets the same safety check as the plan before it is uploaded
             check_missions(

@@ -69,6 +69,8 @@ class VehicleMission:
 
     cells:   (N, 2) int the corner cells its waypoints sit on, in flying order.
     home:    (lat, lon) launch and return point.
+    start:   (lat, lon) where the vehicle is when it starts the mission, if not at home
+             (a re-plan for a vehicle in the air); None = home.
     """
 
     vehicle_id: str
@@ -76,6 +78,7 @@ class VehicleMission:
     items: tuple[MissionItem, ...]
     cells: np.ndarray
     home: tuple[float, float]
+    start: tuple[float, float] | None = None
 
 
 def corner_cells(path: np.ndarray) -> np.ndarray:
@@ -173,9 +176,9 @@ def build_items(
 
 
 def waypoint_track(m: VehicleMission) -> np.ndarray:
-    """(P, 2) lat/lon of the flown track: home, each waypoint, home again."""
+    """(P, 2) lat/lon of the flown track: home (or the start), each waypoint, home again."""
     pts = (
-        [m.home]
+        [m.start or m.home]
         + [(it.lat_deg, it.lon_deg) for it in m.items if it.command == MAV_CMD_NAV_WAYPOINT]
         + [m.home]
     )

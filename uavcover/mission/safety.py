@@ -55,8 +55,9 @@ def check_missions(
         wps = [it for it in m.items if it.command == MAV_CMD_NAV_WAYPOINT]
         if not wps:
             continue
-        lat = np.array([m.home[0]] + [w.lat_deg for w in wps] + [m.home[0]])
-        lon = np.array([m.home[1]] + [w.lon_deg for w in wps] + [m.home[1]])
+        first = m.start or m.home
+        lat = np.array([first[0]] + [w.lat_deg for w in wps] + [m.home[0]])
+        lon = np.array([first[1]] + [w.lon_deg for w in wps] + [m.home[1]])
         e, n = site.frame.to_local(lat, lon)
         pts = np.stack([e, n], axis=1)
         seqs = [wps[0].seq] + [w.seq for w in wps] + [m.items[-1].seq]
@@ -74,7 +75,7 @@ def check_missions(
             if hit.any():
                 i = int(np.argmax(hit))
                 what = (
-                    "transit from launch"
+                    ("transit from launch" if m.start is None else "transit from where it is")
                     if i == 0
                     else ("return to launch" if i == len(legs) - 1 else "leg")
                 )
