@@ -396,7 +396,10 @@ def bench_sim(
 
 @app.command("train")
 def train_(
-    algo: Annotated[str, typer.Option(help="Algorithm: emac (the paper's), emac-ppo, iac, iql.")],
+    algo: Annotated[
+        str,
+        typer.Option(help="Algorithm: emac (the paper's), emac-ppo (shipped), iac, iac-ppo, iql."),
+    ],
     size: Annotated[int | None, typer.Option(help="Grid side M (default 16).")] = None,
     agents: Annotated[int | None, typer.Option(help="Team size n (default 3).")] = None,
     sensors: Annotated[
