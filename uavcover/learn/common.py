@@ -86,6 +86,18 @@ class RunSettings:
         )
 
 
+#: The training settings the ppo presets share (emac-ppo, iac-ppo): what MAPPO found to
+#: matter (shared/references/rl.md, section 3), on top of GAE and the clipped surrogate.
+PPO_TRAINING: dict[str, Any] = dict(
+    variant="ppo",
+    epochs=4,
+    value_norm=True,
+    lr=7e-4,
+    anneal_lr=True,
+    normalize_advantages=True,
+)
+
+
 def config_dict(config: RunSettings) -> dict[str, Any]:
     """A run's settings as plain data (for checkpoints and reports)."""
     out = asdict(config)

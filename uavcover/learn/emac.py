@@ -27,6 +27,7 @@ import torch
 import torch.nn.functional as F
 
 from uavcover.learn.common import (
+    PPO_TRAINING,
     ActFn,
     Batch,
     Curve,
@@ -108,19 +109,8 @@ class EmacConfig(RunSettings):
     @staticmethod
     def ppo(**changes: Any) -> EmacConfig:
         """The emac-ppo preset (its settings are the ones this returns)."""
-        base = dict(
-            variant="ppo",
-            far_flags=True,
-            teammates=True,
-            epochs=4,
-            value_norm=True,
-            agent_state=True,
-            lr=7e-4,
-            anneal_lr=True,
-            normalize_advantages=True,
-        )
-        base.update(changes)
-        return EmacConfig(**base)
+        base = dict(PPO_TRAINING, far_flags=True, teammates=True, agent_state=True)
+        return EmacConfig(**{**base, **changes})
 
 
 def make_act(

@@ -20,6 +20,7 @@ import torch
 import torch.nn.functional as F
 
 from uavcover.learn.common import (
+    PPO_TRAINING,
     Batch,
     Curve,
     Rollout,
@@ -71,16 +72,7 @@ class IacConfig(RunSettings):
     @staticmethod
     def ppo(**changes: Any) -> IacConfig:
         """The iac-ppo preset: EMAC's ppo preset's training, IAC's networks."""
-        base: dict[str, Any] = dict(
-            variant="ppo",
-            epochs=4,
-            value_norm=True,
-            lr=7e-4,
-            anneal_lr=True,
-            normalize_advantages=True,
-        )
-        base.update(changes)
-        return IacConfig(**base)
+        return IacConfig(**{**PPO_TRAINING, **changes})
 
 
 def agent_slots(groups: list[tuple[int, np.ndarray]], n: int) -> list[tuple[int, int]]:
