@@ -8,7 +8,7 @@ import torch
 
 from uavcover.env import CoverageEnv
 from uavcover.learn import emac, iac, iql
-from uavcover.learn.common import config_dict, load_checkpoint, save_checkpoint
+from uavcover.learn.common import EVAL_SEED, config_dict, load_checkpoint, save_checkpoint
 from uavcover.learn.policy import LearnedPlanner
 from uavcover.planners import get_planner, rollout
 
@@ -21,7 +21,6 @@ TINY = dict(
     eval_every=10**9,
     eval_episodes=64,
 )
-EVAL_SEED = 10_000_000  # greedy_evaluation's seeds, disjoint from the training seeds
 
 
 def _random_coverage() -> float:

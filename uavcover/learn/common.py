@@ -12,7 +12,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import torch
@@ -25,6 +25,8 @@ from uavcover.errors import ConfigError
 from uavcover.learn.shield import shielded_actions
 
 CHECKPOINT_FORMAT = "uavcover.policy.v1"
+#: First seed of the greedy evaluations during training (training seeds stay far below).
+EVAL_SEED = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -86,6 +88,38 @@ class RunSettings:
         )
 
 
+@dataclass(frozen=True)
+class ActorCriticSettings(RunSettings):
+    """The optimisation settings EMAC and IAC share (defaults: the paper's algorithm)."""
+
+    variant: Literal["paper", "ppo"] = "paper"
+    """"paper": Monte-Carlo returns, one update pass; "ppo": GAE + clipped PPO epochs"""
+    lr: float = 5e-4
+    """Adam learning rate"""
+    gamma: float = 0.98
+    """discount factor"""
+    entropy_coef: float = 0.01
+    """weight of the entropy bonus"""
+    value_coef: float = 0.5
+    """weight of the critic loss"""
+    max_grad_norm: float = 0.5
+    """gradient clipping: the norm of each actor (with EMAC's embeddings) and each critic"""
+    normalize_advantages: bool = False
+    """scale each batch's advantages (IAC: each agent's) to zero mean, unit variance"""
+    anneal_lr: bool = False
+    """decay the learning rate linearly to 0 over the episodes"""
+    minibatches: int = 4
+    """mini-batches per pass over a batch"""
+    epochs: int = 1
+    """passes over each batch ("paper": 1; the ppo presets use 4)"""
+    gae_lambda: float = 0.95
+    """GAE lambda (variant "ppo")"""
+    clip: float = 0.2
+    """PPO ratio clipping (variant "ppo")"""
+    value_norm: bool = False
+    """normalize value targets by running statistics (IAC: one per agent)"""
+
+
 #: The training settings the ppo presets share (emac-ppo, iac-ppo): what MAPPO found to
 #: matter (shared/references/rl.md, section 3), on top of GAE and the clipped surrogate.
 PPO_TRAINING: dict[str, Any] = dict(
@@ -96,6 +130,13 @@ PPO_TRAINING: dict[str, Any] = dict(
     anneal_lr=True,
     normalize_advantages=True,
 )
+
+
+def anneal(optim: torch.optim.Optimizer, config: ActorCriticSettings, episodes: int) -> None:
+    """Set the learning rate for the coming batch (linear decay to 0 when anneal_lr)."""
+    if config.anneal_lr:
+        for group in optim.param_groups:
+            group["lr"] = config.lr * max(0.0, 1.0 - episodes / config.episodes)
 
 
 def config_dict(config: RunSettings) -> dict[str, Any]:
@@ -332,6 +373,15 @@ class Curve:
 
     def add(self, **row: float) -> None:
         self.rows.append({"wall_s": round(time.perf_counter() - self.started, 3), **row})
+
+    def evaluate(self, act: ActFn, task: TaskConfig, config: RunSettings, episodes: int) -> None:
+        """Add the row of a greedy evaluation after `episodes` training episodes: the mean
+        completion time and coverage of config.eval_episodes episodes on seeds EVAL_SEED..
+        (disjoint from the training seeds), the same seeds every time."""
+        comp, cov = greedy_evaluation(
+            act, task, config.eval_episodes, seed=EVAL_SEED, teammates=config.teammates
+        )
+        self.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
 
     def write_csv(self, path: Path) -> None:
         if not self.rows:

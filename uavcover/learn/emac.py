@@ -20,7 +20,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import torch
@@ -29,16 +29,16 @@ import torch.nn.functional as F
 from uavcover.learn.common import (
     PPO_TRAINING,
     ActFn,
+    ActorCriticSettings,
     Batch,
     Curve,
     Rollout,
     RunningNorm,
-    RunSettings,
     TrainResult,
+    anneal,
     clip_each,
     discounted_returns,
     gae,
-    greedy_evaluation,
     start_run,
 )
 from uavcover.learn.networks import (
@@ -52,36 +52,10 @@ from uavcover.learn.triplet import sample_triplets, triplet_loss
 
 
 @dataclass(frozen=True)
-class EmacConfig(RunSettings):
-    """Every setting of an EMAC run (defaults: the paper's task and our choices)."""
+class EmacConfig(ActorCriticSettings):
+    """Every setting of an EMAC run (defaults: the paper's task and our choices); the
+    optimisation settings are `ActorCriticSettings`'."""
 
-    variant: Literal["paper", "ppo"] = "paper"
-    """"paper": Monte-Carlo returns, one update pass; "ppo": GAE + clipped PPO epochs"""
-    # optimisation
-    lr: float = 5e-4
-    """Adam learning rate (embeddings, actor and critic)"""
-    gamma: float = 0.98
-    """discount factor"""
-    entropy_coef: float = 0.01
-    """weight of the entropy bonus"""
-    value_coef: float = 0.5
-    """weight of the critic loss"""
-    max_grad_norm: float = 0.5
-    """gradient clipping: the norm of the actor's (with the embeddings) and of the critic's"""
-    normalize_advantages: bool = False
-    """scale each batch's advantages to zero mean, unit variance (the ppo preset turns it on)"""
-    anneal_lr: bool = False
-    """decay the learning rate linearly to 0 over the episodes (the ppo preset turns it on)"""
-    minibatches: int = 4
-    """mini-batches per pass over a batch"""
-    epochs: int = 1
-    """passes over each batch ("paper": 1; the ppo preset uses 4)"""
-    gae_lambda: float = 0.95
-    """GAE lambda (variant "ppo")"""
-    clip: float = 0.2
-    """PPO ratio clipping (variant "ppo")"""
-    value_norm: bool = False
-    """normalize value targets by running statistics (the ppo preset turns it on)"""
     agent_state: bool = False
     """critic input = global state + own-position map (the ppo preset turns it on)"""
     # networks
@@ -164,15 +138,10 @@ def train(
             break
         # evaluate (the paper's curve: greedy episodes every eval_every training episodes)
         if episodes >= next_eval:
-            comp, cov = greedy_evaluation(
-                act, task, config.eval_episodes, seed=10_000_000, teammates=config.teammates
-            )
-            curve.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
+            curve.evaluate(act, task, config, episodes)
             next_eval += config.eval_every
 
-        if config.anneal_lr:
-            for group in optim.param_groups:
-                group["lr"] = config.lr * max(0.0, 1.0 - episodes / config.episodes)
+        anneal(optim, config, episodes)
 
         # collect rollout: one batch of E episodes played to the end
         batch = rollout.collect(act, seed=config.seed * 1_000_003 + iteration * config.envs)
@@ -206,10 +175,7 @@ def train(
         )
         if progress is not None:
             progress(stats)
-    comp, cov = greedy_evaluation(
-        act, task, config.eval_episodes, seed=10_000_000, teammates=config.teammates
-    )
-    curve.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
+    curve.evaluate(act, task, config, episodes)
     nets = {"actor": actor, "critic": critic}
     wall_s = time.perf_counter() - start
     return TrainResult(nets, ("actor",), curve, episodes, agent_steps, wall_s, config)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import torch
@@ -21,53 +21,27 @@ import torch.nn.functional as F
 
 from uavcover.learn.common import (
     PPO_TRAINING,
+    ActorCriticSettings,
     Batch,
     Curve,
     Rollout,
     RunningNorm,
-    RunSettings,
     TrainResult,
+    anneal,
     clip_each,
     discounted_returns,
     gae,
-    greedy_evaluation,
     start_run,
 )
 from uavcover.learn.networks import NEG_INF, PerAgentActorCritic, choose_actions
 
 
 @dataclass(frozen=True)
-class IacConfig(RunSettings):
-    """Every setting of an IAC run."""
+class IacConfig(ActorCriticSettings):
+    """Every setting of an IAC run (the optimisation settings are `ActorCriticSettings`')."""
 
-    variant: Literal["paper", "ppo"] = "paper"
-    """"paper": Monte-Carlo returns, one update pass; "ppo": GAE + clipped PPO epochs"""
-    lr: float = 5e-4
-    """Adam learning rate"""
-    gamma: float = 0.98
-    """discount factor"""
-    entropy_coef: float = 0.01
-    """weight of the entropy bonus"""
-    value_coef: float = 0.5
-    """weight of the critic loss"""
-    max_grad_norm: float = 0.5
-    """gradient clipping: the norm of each actor and of each critic"""
-    minibatches: int = 4
-    """mini-batches per batch"""
     hidden: int = 64
     """hidden width of every actor and critic"""
-    epochs: int = 1
-    """passes over each batch ("paper": 1; the ppo preset uses 4)"""
-    gae_lambda: float = 0.95
-    """GAE lambda (variant "ppo")"""
-    clip: float = 0.2
-    """PPO ratio clipping (variant "ppo")"""
-    value_norm: bool = False
-    """normalize value targets by running statistics, one per agent (ppo preset: on)"""
-    normalize_advantages: bool = False
-    """scale each agent's batch advantages to zero mean, unit variance (ppo preset: on)"""
-    anneal_lr: bool = False
-    """decay the learning rate linearly to 0 over the episodes (ppo preset: on)"""
 
     @staticmethod
     def ppo(**changes: Any) -> IacConfig:
@@ -118,14 +92,9 @@ def train(
         if config.time_limit_s is not None and time.perf_counter() - start > config.time_limit_s:
             break
         if episodes >= next_eval:
-            comp, cov = greedy_evaluation(
-                act, task, config.eval_episodes, seed=10_000_000, teammates=config.teammates
-            )
-            curve.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
+            curve.evaluate(act, task, config, episodes)
             next_eval += config.eval_every
-        if config.anneal_lr:
-            for group in optim.param_groups:
-                group["lr"] = config.lr * max(0.0, 1.0 - episodes / config.episodes)
+        anneal(optim, config, episodes)
         # collect rollout
         batch = rollout.collect(act, seed=config.seed * 1_000_003 + iteration * config.envs)
         iteration += 1
@@ -144,10 +113,7 @@ def train(
                     "wall_s": time.perf_counter() - start,
                 }
             )
-    comp, cov = greedy_evaluation(
-        act, task, config.eval_episodes, seed=10_000_000, teammates=config.teammates
-    )
-    curve.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
+    curve.evaluate(act, task, config, episodes)
     return TrainResult(
         {"nets": nets}, ("nets",), curve, episodes, agent_steps, time.perf_counter() - start, config
     )

@@ -22,7 +22,6 @@ from uavcover.learn.common import (
     Rollout,
     RunSettings,
     TrainResult,
-    greedy_evaluation,
     start_run,
 )
 from uavcover.learn.iac import agent_slots
@@ -128,10 +127,7 @@ def train(
         if config.time_limit_s is not None and time.perf_counter() - start > config.time_limit_s:
             break
         if episodes >= next_eval:
-            comp, cov = greedy_evaluation(
-                act, task, config.eval_episodes, seed=10_000_000, teammates=config.teammates
-            )
-            curve.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
+            curve.evaluate(act, task, config, episodes)
             next_eval += config.eval_every
         frac = min(1.0, episodes / max(1.0, config.eps_fraction * config.episodes))
         epsilon[0] = config.eps_start + frac * (config.eps_end - config.eps_start)
@@ -184,10 +180,7 @@ def train(
                     "wall_s": time.perf_counter() - start,
                 }
             )
-    comp, cov = greedy_evaluation(
-        act, task, config.eval_episodes, seed=10_000_000, teammates=config.teammates
-    )
-    curve.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
+    curve.evaluate(act, task, config, episodes)
     return TrainResult(
         {"nets": nets}, ("nets",), curve, episodes, agent_steps, time.perf_counter() - start, config
     )
