@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import base64
 import json
-import math
 import threading
 import time
 from pathlib import Path
@@ -30,6 +29,7 @@ from uavcover.mission.exports import geojson_collection
 from uavcover.mission.items import VehicleMission
 from uavcover.mission.load import Mission
 from uavcover.mission.site import Site
+from uavcover.mission.trace import coverage_grid
 from uavcover.record import LogWriter, stamp
 from uavcover.record.schemas import LOG_LEVEL
 
@@ -117,25 +117,8 @@ class FlightLog:
 
     def coverage(self, tracker: CoverageTracker) -> None:
         t = time.time_ns()
-        g = self.site.grid
         values = np.where(tracker.needed, np.where(tracker.covered, 2, 1), 0).astype(np.uint8)
-        data = np.flipud(values)  # Foxglove rows grow along +y, ours grow against it
-        e, n = g.grid_to_local(g.rows, 0)
-        yaw = -math.radians(g.heading_deg)
-        msg = {
-            "timestamp": stamp(t),
-            "frame_id": "map",
-            "pose": {
-                "position": {"x": float(e), "y": float(n), "z": 0.0},
-                "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(yaw / 2), "w": math.cos(yaw / 2)},
-            },
-            "column_count": g.cols,
-            "cell_size": {"x": g.cell_m, "y": g.cell_m},
-            "row_stride": g.cols,
-            "cell_stride": 1,
-            "fields": [{"name": "coverage", "offset": 0, "type": 1}],
-            "data": base64.b64encode(np.ascontiguousarray(data).tobytes()).decode(),
-        }
+        msg = coverage_grid(self.site.grid, values, stamp(t))
         self._write("/fly/coverage", "foxglove.Grid", msg, t)
 
     def finish(self, outcome: dict[str, Any]) -> None:

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from uavcover.env import TaskConfig
+from uavcover.geo.grid import GridFrame
 from uavcover.mission.exports import geojson_collection
 from uavcover.mission.load import Mission
 from uavcover.mission.site import Site
@@ -199,22 +200,27 @@ class _Stream:
             )
 
     def _grid(self, seen: np.ndarray, ts: dict[str, int]) -> dict[str, Any]:
-        g = self.site.grid
         values = np.where(seen & self.run.needed, 2, self.values_base).astype(np.uint8)
-        data = np.flipud(values)  # Foxglove rows grow along +y, ours grow against it
-        e, n = g.grid_to_local(g.rows, 0)
-        yaw = -math.radians(g.heading_deg)
-        return {
-            "timestamp": ts,
-            "frame_id": "map",
-            "pose": {
-                "position": {"x": float(e), "y": float(n), "z": 0.0},
-                "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(yaw / 2), "w": math.cos(yaw / 2)},
-            },
-            "column_count": g.cols,
-            "cell_size": {"x": g.cell_m, "y": g.cell_m},
-            "row_stride": g.cols,
-            "cell_stride": 1,
-            "fields": [{"name": "coverage", "offset": 0, "type": 1}],
-            "data": base64.b64encode(np.ascontiguousarray(data).tobytes()).decode(),
-        }
+        return coverage_grid(self.site.grid, values, ts)
+
+
+def coverage_grid(grid: GridFrame, values: np.ndarray, timestamp: dict[str, int]) -> dict[str, Any]:
+    """A foxglove.Grid of per-cell coverage codes (H, W) uint8 (0 no need, 1 not seen,
+    2 seen) on the mission grid, in the "map" frame (local east/north metres)."""
+    data = np.flipud(values)  # Foxglove rows grow along +y, ours grow against it
+    e, n = grid.grid_to_local(grid.rows, 0)
+    yaw = -math.radians(grid.heading_deg)
+    return {
+        "timestamp": timestamp,
+        "frame_id": "map",
+        "pose": {
+            "position": {"x": float(e), "y": float(n), "z": 0.0},
+            "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(yaw / 2), "w": math.cos(yaw / 2)},
+        },
+        "column_count": grid.cols,
+        "cell_size": {"x": grid.cell_m, "y": grid.cell_m},
+        "row_stride": grid.cols,
+        "cell_stride": 1,
+        "fields": [{"name": "coverage", "offset": 0, "type": 1}],
+        "data": base64.b64encode(np.ascontiguousarray(data).tobytes()).decode(),
+    }
