@@ -24,11 +24,11 @@ import dataclasses
 import math
 import struct
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from uavcover.errors import LinkError
-from uavcover.link.connection import Link
+from uavcover.link.connection import Link, Subscription
 from uavcover.link.mav import mavlink, mission_result_name
 from uavcover.mission.items import MissionItem
 
@@ -120,6 +120,30 @@ class _Budget:
     def hit(self) -> None:
         """An answer came: the counts start again."""
         self.silent = self.misses = 0
+
+
+def _ask(
+    link: Link,
+    sysid: int,
+    sub: Subscription,
+    msg: mavlink.MAVLink_message,
+    timeout_s: float,
+    retries: int,
+    wanted: Callable[[mavlink.MAVLink_message], bool] = lambda m: True,
+) -> mavlink.MAVLink_message | None:
+    """Send `msg` and wait (timeout_s per message) for an answer from the subscription
+    `sub` that `wanted` accepts, sending again after each wait that times out while the
+    retry budget (`_Budget`) lasts; the answer, or None."""
+    budget = _Budget(link, sysid, retries)
+    while True:
+        link.send(msg, sysid)
+        budget.start()
+        while (m := sub.get(timeout_s)) is not None and not wanted(m):
+            pass  # another item's answer (a late duplicate): keep waiting for ours
+        if m is not None:
+            return m
+        if not budget.miss():
+            return None
 
 
 def _mission_msg(sysid: int, kinds: tuple[str, ...], mission_type: int, errors_only: bool = False):
@@ -235,56 +259,31 @@ def download(
     kinds = ("MISSION_COUNT", "MISSION_ACK")
     with link.subscribe(_mission_msg(sysid, kinds, mission_type, errors_only=True)) as sub:
         ask = link.mav.mission_request_list_encode(sysid, 1, mission_type)
-        count_msg = None
-        budget = _Budget(link, sysid, timeouts.retries)
-        while True:
-            link.send(ask, sysid)
-            budget.start()
-            m = sub.get(timeouts.ack_timeout_s)
-            if m is None:
-                if budget.miss():
-                    continue
-                break
-            if m.get_type() == "MISSION_ACK":
-                raise MissionTransferError(
-                    sysid, "download", mission_result_name(m.type), None, "refused by the vehicle"
-                )
-            count_msg = m
-            break
+        count_msg = _ask(link, sysid, sub, ask, timeouts.ack_timeout_s, timeouts.retries)
         if count_msg is None:
             raise MissionTransferError(sysid, "download", "TIMEOUT", None, "no MISSION_COUNT")
+        if count_msg.get_type() == "MISSION_ACK":
+            raise MissionTransferError(
+                sysid, "download", mission_result_name(count_msg.type), None,
+                "refused by the vehicle",
+            )  # fmt: skip
     count = count_msg.count
     out: list[MissionItem] = []
     kinds = ("MISSION_ITEM_INT", "MISSION_ACK")
     with link.subscribe(_mission_msg(sysid, kinds, mission_type, errors_only=True)) as sub:
         for seq in range(count):
             ask = link.mav.mission_request_int_encode(sysid, 1, seq, mission_type)
-            got = None
-            budget = _Budget(link, sysid, timeouts.retries)
-            while True:
-                link.send(ask, sysid)
-                budget.start()
-                while True:
-                    m = sub.get(timeouts.item_timeout_s)
-                    if m is None or m.get_type() == "MISSION_ACK" or m.seq == seq:
-                        break
-                if m is None:
-                    if budget.miss():
-                        continue
-                    break
-                if m.get_type() == "MISSION_ACK":
-                    raise MissionTransferError(
-                        sysid,
-                        "download",
-                        mission_result_name(m.type),
-                        seq,
-                        "refused by the vehicle",
-                    )
-                got = m
-                break
+            got = _ask(
+                link, sysid, sub, ask, timeouts.item_timeout_s, timeouts.retries,
+                wanted=lambda m, seq=seq: m.get_type() == "MISSION_ACK" or m.seq == seq,
+            )  # fmt: skip
             if got is None:
                 raise MissionTransferError(
                     sysid, "download", "TIMEOUT", seq, f"no answer after {timeouts.retries} retries"
+                )
+            if got.get_type() == "MISSION_ACK":
+                raise MissionTransferError(
+                    sysid, "download", mission_result_name(got.type), seq, "refused by the vehicle"
                 )
             out.append(
                 MissionItem(
@@ -398,21 +397,13 @@ def clear(
     """MISSION_CLEAR_ALL, retried until the vehicle ACKs."""
     with link.subscribe(_mission_msg(sysid, ("MISSION_ACK",), mission_type)) as sub:
         msg = link.mav.mission_clear_all_encode(sysid, 1, mission_type)
-        budget = _Budget(link, sysid, timeouts.retries)
-        while True:
-            link.send(msg, sysid)
-            budget.start()
-            m = sub.get(timeouts.ack_timeout_s)
-            if m is None:
-                if budget.miss():
-                    continue
-                break
-            if m.type == M.MAV_MISSION_ACCEPTED:
-                return
-            raise MissionTransferError(
-                sysid, "clear", mission_result_name(m.type), None, "refused by the vehicle"
-            )
-    raise MissionTransferError(sysid, "clear", "TIMEOUT", None, "no MISSION_ACK")
+        m = _ask(link, sysid, sub, msg, timeouts.ack_timeout_s, timeouts.retries)
+    if m is None:
+        raise MissionTransferError(sysid, "clear", "TIMEOUT", None, "no MISSION_ACK")
+    if m.type != M.MAV_MISSION_ACCEPTED:
+        raise MissionTransferError(
+            sysid, "clear", mission_result_name(m.type), None, "refused by the vehicle"
+        )
 
 
 def set_current(link: Link, sysid: int, seq: int, timeouts: Timeouts = Timeouts()) -> None:
