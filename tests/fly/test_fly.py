@@ -27,19 +27,18 @@ def _fly(tmp_path: Path, *args: str, env: dict | None = None) -> dict:
     return json.loads(res.output.strip().splitlines()[-1])
 
 
-def _validate_log(path: Path) -> None:
-    """Every message against the official Foxglove schemas (ours for uavcover.*)."""
+def _validate_log(path: Path, official: Path | None) -> None:
+    """Every message against the official Foxglove schemas where given (ours for the rest)."""
     from jsonschema import Draft202012Validator
     from mcap.reader import make_reader
 
     from uavcover.record.schemas import SCHEMAS
 
-    official = Path(__file__).resolve().parents[2].parent / "shared" / "foxglove-schemas"
     seen = set()
     with open(path, "rb") as f:
         for schema, _, message in make_reader(f).iter_messages():
             name = schema.name
-            if name.startswith("foxglove.") and official.is_dir():
+            if name.startswith("foxglove.") and official is not None:
                 ref = json.loads((official / f"{name.split('.', 1)[1]}.json").read_text())
             else:
                 ref = SCHEMAS[name]
@@ -50,7 +49,7 @@ def _validate_log(path: Path) -> None:
     assert seen == set(SCHEMAS)
 
 
-def test_static_flight_with_a_vehicle_killed_mid_mission(tmp_path):
+def test_static_flight_with_a_vehicle_killed_mid_mission(tmp_path, official_schemas_or_none):
     o = _fly(tmp_path, "--kill", "b@30", "--loss-timeout", "1.5")
     assert o["completed"] and o["covered_fraction"] == 1.0
     assert len(o["losses"]) == 1 and o["losses"][0].startswith("b:")
@@ -60,7 +59,7 @@ def test_static_flight_with_a_vehicle_killed_mid_mission(tmp_path):
     assert res.exit_code == 0, res.output
     assert "flight:      static (lawnmower), area covered" in res.output
     assert "lost b: no heartbeat" in res.output
-    _validate_log(Path(log))
+    _validate_log(Path(log), official_schemas_or_none)
     tlog = mavutil.mavlink_connection(str(tmp_path / "f.tlog"))
     kinds = set()
     while (m := tlog.recv_match()) is not None:

@@ -25,7 +25,6 @@ from uavcover.mission.plan import plan_mission
 from uavcover.record import SCHEMAS, LogWriter, read_summary
 
 ROOT = Path(__file__).resolve().parents[2]
-OFFICIAL = ROOT.parent / "shared" / "foxglove-schemas"
 
 
 @pytest.fixture(scope="module")
@@ -42,20 +41,21 @@ def planned(tmp_path_factory) -> Path:
     return out
 
 
-def _validators() -> dict[str, Draft202012Validator]:
+def _validators(official: Path) -> dict[str, Draft202012Validator]:
     out = {}
     for name in SCHEMAS:
         if name.startswith("foxglove."):
-            schema = json.loads((OFFICIAL / f"{name.split('.', 1)[1]}.json").read_text())
+            schema = json.loads((official / f"{name.split('.', 1)[1]}.json").read_text())
         else:
             schema = SCHEMAS[name]
         out[name] = Draft202012Validator(schema)
     return out
 
 
-def test_every_message_validates_against_the_official_schemas(planned: Path):
-    assert OFFICIAL.is_dir(), f"official schemas expected at {OFFICIAL}"
-    validators = _validators()
+def test_every_message_validates_against_the_official_schemas(
+    planned: Path, official_schemas: Path
+):
+    validators = _validators(official_schemas)
     seen: dict[str, int] = {}
     with open(planned / "plan.mcap", "rb") as f:
         reader = make_reader(f)
