@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from sim.world import World
+
 __all__ = ["FaultConfig", "PortPlan", "SimConfig", "WindConfig"]
 
 
@@ -91,6 +93,13 @@ class SimConfig:
     """Rate of the position and attitude streams (GLOBAL_POSITION_INT, ATTITUDE)."""
     autopilot: str = "px4"
     """Which autopilot the vehicles play: "px4" or "ardupilot" (ArduCopter; `sim.personality`)."""
+    world: World | None = None
+    """Obstacles the vehicles can hit and sense (`sim.world`); None: open sky, no sensor."""
+    obstacle_range_m: float = 50.0
+    """Range of each vehicle's 360-degree distance sensor (OBSTACLE_DISTANCE), metres. The
+    default covers a vehicle's neighbour cells at 20 m cells (1.5 cells diagonal = 42 m)."""
+    obstacle_hz: float = 5.0
+    """Rate of OBSTACLE_DISTANCE (simulated time), sent with an ATTITUDE of the same tick."""
 
     def __post_init__(self) -> None:
         problems = []
@@ -114,6 +123,10 @@ class SimConfig:
             problems.append(f"telemetry_hz: {self.telemetry_hz} must be in (0, 100]")
         if self.autopilot not in ("px4", "ardupilot"):
             problems.append(f"autopilot: {self.autopilot!r} is not px4 or ardupilot")
+        if not (math.isfinite(self.obstacle_range_m) and 1.0 <= self.obstacle_range_m <= 600.0):
+            problems.append(f"obstacle range: {self.obstacle_range_m} m must be in 1..600")
+        if not 0 < self.obstacle_hz <= self.telemetry_hz:
+            problems.append(f"obstacle_hz: {self.obstacle_hz} must be in (0, telemetry_hz]")
         tcp = self.ports.tcp_base
         if tcp is not None and not (tcp == 0 or 1 <= tcp <= 65535 - 10 * (self.vehicles - 1)):
             problems.append(

@@ -36,7 +36,7 @@ DEFAULTS: dict[str, tuple[float, int, float, float]] = {
     "COM_OF_LOSS_T": (1.0, _REAL, 0.1, 60.0),  # offboard setpoint loss time, s
     "BAT_LOW_THR": (0.15, _REAL, 0.05, 0.5),  # low battery: RTL
     "BAT_CRIT_THR": (0.07, _REAL, 0.01, 0.5),  # critical battery: land
-    "GF_ACTION": (3, _INT, 0, 5),  # geofence breach action: 3 RTL (PX4 enum), 0 none
+    "GF_ACTION": (3, _INT, 0, 5),  # breach: 0 none, 1 warn, 2 hold, 3 RTL, 4 terminate, 5 land
     "MPC_XY_VEL_MAX": (12.0, _REAL, 1.0, 25.0),  # horizontal airspeed limit, m/s
     "SIM_AIR_RESERVE": (1.5, _REAL, 1.0, 5.0),  # leg airspeed budget / cruise speed
     "SIM_BAT_FLT_S": (1500.0, _REAL, 10.0, 36000.0),  # flight time on a full battery, s

@@ -26,6 +26,7 @@ from sim.personality import personality
 from sim.physics import Body, Limits, Setpoint, step_body
 from sim.telemetry import BUILDERS, StreamScheduler, default_intervals_s
 from sim.wind import Wind
+from sim.world import SECTORS
 from uavcover.geo import LocalFrame
 
 __all__ = ["Vehicle"]
@@ -52,6 +53,7 @@ _RELATIVE_FRAMES = {3, 6, 10, 11}
 _AP_NAV_LAST, _AP_NAV_SET_YAW_SPEED = 95, 213
 # The modes ArduCopter lets one arm in (allows_arming) among those simulated.
 _AP_ARMABLE = (Mode.HOLD, Mode.GUIDED)
+_OBSTACLE_MIN_CM = 10  # the distance sensor's minimum range
 
 
 class Vehicle:
@@ -85,6 +87,10 @@ class Vehicle:
         self.wind = Wind(config.wind, np.random.default_rng([config.seed, index]))
         self._loss_rng = random.Random(config.seed * 1_000_003 + index)
         self._kill_at_s = config.faults.kill_at_s.get(index)
+        # the world in this vehicle's frame: what it can hit and what its sensor sees
+        self.world = None if config.world is None else config.world.local(self.frame)
+        self._obstacle_due_s = 0.0
+        self.lost_reason: str | None = None  # why it died: "killed", "collision with ...", ...
 
         self.body = Body()
         self.limits = Limits()
@@ -486,14 +492,31 @@ class Vehicle:
             self.mission.tick(link_time_s)
         except Exception:  # a bug must not take the heartbeat down with it
             self.internal_errors += 1
-        for msg_id in self.streams.due(sim_time_s, link_time_s):
+        if not self.alive:  # crashed in this tick: nothing more leaves it
+            return
+        due = self.streams.due(sim_time_s, link_time_s)
+        for msg_id in due:
             try:
                 self.send(BUILDERS[msg_id](self))
+            except Exception:
+                self.internal_errors += 1
+        # The distance sensor goes out right after an ATTITUDE of the same tick, so that a
+        # ground rotating the body-frame sectors by the last yaw it heard uses this one.
+        if (
+            self.world is not None
+            and M.MAVLINK_MSG_ID_ATTITUDE in due
+            and sim_time_s + 1e-9 >= self._obstacle_due_s
+        ):
+            self._obstacle_due_s = sim_time_s + 1.0 / self.config.obstacle_hz - 1e-6
+            try:
+                self.send(self.obstacle_distance())
             except Exception:
                 self.internal_errors += 1
 
     def _fly(self, dt_s: float) -> None:
         check_failsafes(self)
+        if not self.alive:  # a breach whose action is flight termination
+            return
         self._mode_impl.on_active(self, dt_s)
         self._update_limits()
         wind_e, wind_n = self.wind.step(dt_s, airborne=not self.body.on_ground)
@@ -507,12 +530,43 @@ class Vehicle:
             self.body.airspeed_m_s,
             self.params["SIM_BAT_FLT_S"],
         )
+        b = self.body
+        if (
+            self.world is not None
+            and not b.on_ground
+            and self.world.blocks(b.east_m, b.north_m, b.alt_m)
+        ):
+            # A multicopter that flies into a building does not fly on: it falls and its
+            # link goes silent, as a lost vehicle's does (the ground sees only silence).
+            self.kill(f"collision with an obstacle at {b.alt_m:.0f} m")
 
-    def kill(self) -> None:
+    def kill(self, reason: str = "killed") -> None:
         """Agent loss: the vehicle stops flying, heartbeating and answering."""
         self.alive = False
         self.armed = False
+        self.lost_reason = reason
         self.outbox.clear()
+
+    def obstacle_distance(self) -> mavlink.MAVLink_message:
+        """OBSTACLE_DISTANCE: 72 sectors of 5 degrees in MAV_FRAME_BODY_FRD (sector 0 is the
+        vehicle's front, clockwise), cm; max_distance + 1 where nothing is within range.
+        Only footprints at least as tall as the vehicle's altitude are in its scan plane."""
+        b, max_cm = self.body, round(self.config.obstacle_range_m * 100)
+        assert self.world is not None
+        r = self.world.ranges(b.east_m, b.north_m, b.alt_m, b.yaw_rad, self.config.obstacle_range_m)
+        dist = [min(round(x * 100), max_cm) if math.isfinite(x) else max_cm + 1 for x in r]
+        assert len(dist) == SECTORS
+        return self.encoder.obstacle_distance_encode(
+            int(self.sim_time_s * 1e6),
+            M.MAV_DISTANCE_SENSOR_LASER,
+            dist,
+            360 // SECTORS,
+            _OBSTACLE_MIN_CM,
+            max_cm,
+            360.0 / SECTORS,
+            0.0,
+            M.MAV_FRAME_BODY_FRD,
+        )
 
     def _update_limits(self) -> None:
         p, lim = self.params, self.limits
