@@ -14,7 +14,9 @@ from sim.personality import AUTOPILOTS
 from sim.server import Simulator
 
 __all__ = [
+    "FlightFaults",
     "config_from_options",
+    "flight_sim_config",
     "parse_home",
     "parse_kill",
     "parse_signing_key",
@@ -145,3 +147,47 @@ def run_until_interrupted(
                 stop.wait(0.2)
         except KeyboardInterrupt:
             pass
+
+
+def flight_sim_config(
+    vehicles: int,
+    home_lat_deg: float,
+    home_lon_deg: float,
+    speedup: float,
+    wind_speed_m_s: float = 0.0,
+    wind_from_deg: float = 270.0,
+    turbulence: float = 0.0,
+    signing_key: bytes | None = None,
+    autopilot: str = "px4",
+) -> SimConfig:
+    """The simulator `uavcover fly --sim` flies on: one vehicle per team member at the
+    mission's home, its wind, ephemeral ports (so runs side by side never collide)."""
+    return SimConfig(
+        vehicles=vehicles,
+        home_lat_deg=home_lat_deg,
+        home_lon_deg=home_lon_deg,
+        speedup=speedup,
+        wind=WindConfig(wind_speed_m_s, wind_from_deg, turbulence),
+        signing_key=signing_key,
+        ports=PortPlan.ephemeral(),
+        autopilot=autopilot,
+    )
+
+
+class FlightFaults:
+    """Kills simulated vehicles at flight times: call it with the flight's seconds.
+
+    Flight time is the ground's clock of the run (from after planning, in the vehicles'
+    clock), not the simulator's, which starts before planning; so `fly --kill` hits the
+    same moment of the mission whatever the planning took.
+    """
+
+    def __init__(self, simulator: Simulator, kill_at_flight_s: dict[int, float]) -> None:
+        self._simulator = simulator
+        self._pending = dict(kill_at_flight_s)
+
+    def __call__(self, flight_s: float) -> None:
+        for index, at_s in list(self._pending.items()):
+            if flight_s >= at_s:
+                del self._pending[index]
+                self._simulator.kill(index)

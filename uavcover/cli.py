@@ -672,29 +672,19 @@ def fly(
     }
     with contextlib.ExitStack() as stack:
         urls = list(connect or [])
+        on_tick = None
         if sim:
-            from sim import PortPlan, SimConfig, Simulator, WindConfig
+            from sim import Simulator
+            from sim.launch import FlightFaults, flight_sim_config
 
-            config = SimConfig(
-                vehicles=len(mission.team),
-                home_lat_deg=mission.home[0],
-                home_lon_deg=mission.home[1],
-                speedup=speedup,
-                wind=WindConfig(
-                    mission.wind_speed_m_s, mission.wind_from_deg, min(mission.turbulence, 2.0)
-                ),
-                signing_key=key,
-                ports=PortPlan.ephemeral(),
-                autopilot=sim_autopilot,
-            )
+            config = flight_sim_config(
+                len(mission.team), mission.home[0], mission.home[1], speedup,
+                mission.wind_speed_m_s, mission.wind_from_deg, mission.turbulence,
+                signing_key=key, autopilot=sim_autopilot,
+            )  # fmt: skip
             simulator = stack.enter_context(Simulator(config))
             urls = [e.url for e in simulator.endpoints]
-
-            def inject(flight_s: float) -> None:
-                for index, at_s in list(faults.items()):
-                    if flight_s >= at_s:
-                        del faults[index]
-                        simulator.kill(index)
+            on_tick = FlightFaults(simulator, faults)
 
         display = None
         if not as_json and sys.stdout.isatty():
@@ -703,7 +693,6 @@ def fly(
             display = stack.enter_context(LiveDisplay(mission.name))
         try:
             on_status = display.update if display else None
-            on_tick = inject if sim else None
             result = fly(mission, urls, out_dir, options, meta, on_status, on_tick)
         except InputError as err:
             _fail(str(err))

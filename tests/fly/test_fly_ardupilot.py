@@ -12,7 +12,7 @@ from sim import PortPlan, SimConfig, Simulator
 from uavcover.cli import app
 from uavcover.link import connect
 from uavcover.link import mission as mc
-from uavcover.link.fly import Flight, FlyOptions
+from uavcover.link.fly import FlyOptions, make_flight
 from uavcover.link.mav import mavlink
 from uavcover.mission import load_mission
 
@@ -28,7 +28,7 @@ def test_static_flight_on_ardupilot_keeps_home_at_seq0(tmp_path) -> None:
     )  # fmt: skip
     with Simulator(config) as sim:
         urls = [e.url for e in sim.endpoints]
-        flight = Flight(mission, urls, tmp_path / "run", FlyOptions(land_timeout_s=60))
+        flight = make_flight(mission, urls, tmp_path / "run", FlyOptions(land_timeout_s=60))
         result = flight.run()
         assert result.completed and result.covered_fraction == 1.0, result.outcome()
         assert not result.losses and result.replans == 0

@@ -67,14 +67,14 @@ def test_a_replan_that_leaves_cells_unseen_falls_back_to_the_next_planner(tmp_pa
     flies the lawnmower's plan and the log says why."""
     import dataclasses
 
-    from uavcover.link.fly import Flight, FlyOptions, _Vehicle
+    from uavcover.link.fly import FlightVehicle, FlyOptions, make_flight
     from uavcover.link.telemetry import VehicleState
 
     m = dataclasses.replace(load_mission(TINY), planners=["random", "lawnmower"], max_steps=40)
-    flight = Flight(m, [], tmp_path / "run", FlyOptions(mode="static"))
+    flight = make_flight(m, [], tmp_path / "run", FlyOptions(mode="static"))
     assert flight.planner_name == "random"
     alive = [
-        _Vehicle(i, t.id, i + 1, None, VehicleState(i + 1))  # type: ignore[arg-type]
+        FlightVehicle(i, t.id, i + 1, None, VehicleState(i + 1))  # type: ignore[arg-type]
         for i, t in enumerate(m.team)
     ]
     used, episodes = flight._replan_paths(alive)

@@ -1,0 +1,411 @@
+"""What every `uavcover fly` mode shares: connections, the clock, coverage, losses, the log.
+
+`Flight` is the ground side's counterpart of a PX4 navigator mode's base class. It owns
+the machinery both modes use -- discovering the team on its links, the flight clock (the
+vehicles' own), coverage from telemetry, loss detection (heartbeat and stall), the
+monitor loop, the landings and the log -- and calls a mode's hooks:
+
+- `_choose_planner()`: the planner's name, and the planner object if the mode decides
+  in the air;
+- `on_activation()`: once, after the team is found (plan and upload, or take off);
+- `on_active(alive, newly_lost)`: every monitor tick while the run goes on; a mode
+  returns an end reason to stop the run;
+- `expects_progress(vehicle)`: whether a vehicle should be moving now (stall detection).
+
+The modes are `fly_static.StaticFlight` and `fly_reactive.ReactiveFlight`; `fly.fly`
+picks one by `FlyOptions.mode`.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavcover.errors import LinkError, MissionError
+from uavcover.link import commands as cmd
+from uavcover.link import mission as mc
+from uavcover.link.connection import Link, connect
+from uavcover.link.coverage import CoverageTracker
+from uavcover.link.envstate import flight_env
+from uavcover.link.flightlog import FlightLog
+from uavcover.link.mav import mavlink
+from uavcover.link.telemetry import VehicleState
+from uavcover.mission.load import Mission
+from uavcover.mission.plan import default_planner_factory, task_config
+from uavcover.mission.site import Site, build_site
+
+M = mavlink
+#: Seconds between two monitor ticks (ground clock).
+TICK_S = 0.02
+
+
+@dataclass(frozen=True)
+class FlyOptions:
+    """How to fly (validated by the CLI)."""
+
+    mode: str = "static"
+    """static | reactive."""
+    planner: str | None = None
+    """Static: the planner flown (default the mission's first); reactive: the decision
+    planner (default emac with the mission's policy, else frontier)."""
+    time_limit_s: float = 3600.0
+    """Flight seconds (vehicle clock) after which the run ends."""
+    loss_timeout_s: float = 3.0
+    """Ground seconds without a heartbeat after which a vehicle is lost."""
+    stall_s: float = 60.0
+    """Vehicle seconds without moving 1 m, while it should, after which it is lost."""
+    land_timeout_s: float = 120.0
+    """Ground seconds to wait for the landings at the end."""
+    discover_timeout_s: float = 10.0
+    timeouts: mc.Timeouts = field(default_factory=mc.Timeouts)
+    signing_key: bytes | None = None
+    max_replans: int = 6
+
+
+@dataclass
+class FlightVehicle:
+    """One team member as the ground sees it during a flight."""
+
+    index: int
+    vehicle_id: str
+    sysid: int
+    link: Link
+    state: VehicleState
+    boot0_ms: int | None = None
+    lost: str = ""
+    airborne: bool = False
+    done: bool = False
+    items: tuple = ()
+    target: tuple[int, int] | None = None
+    heading: tuple[int, int] = (0, 0)
+    last_move_ms: int = 0
+    last_move_pos: tuple[float, float] | None = None
+
+
+@dataclass
+class FlightResult:
+    """The outcome of a flight (also the log's `uavcover.flight_outcome` metadata)."""
+
+    mode: str
+    planner: str
+    log_path: Path
+    out_dir: Path
+    covered_fraction: float = 0.0
+    completed: bool = False
+    completion_s: float | None = None
+    flight_s: float = 0.0
+    losses: list[str] = field(default_factory=list)
+    replans: int = 0
+    distance_m: dict[str, float] = field(default_factory=dict)
+    interrupted: bool = False
+    end_reason: str = ""
+
+    def outcome(self) -> dict[str, Any]:
+        return {
+            "mode": self.mode,
+            "planner": self.planner,
+            "covered_fraction": round(self.covered_fraction, 4),
+            "completed": self.completed,
+            "completion_s": None if self.completion_s is None else round(self.completion_s, 1),
+            "flight_s": round(self.flight_s, 1),
+            "losses": self.losses,
+            "replans": self.replans,
+            "distance_m": {k: round(v, 1) for k, v in self.distance_m.items()},
+            "interrupted": self.interrupted,
+            "end_reason": self.end_reason,
+        }
+
+
+StatusCallback = Callable[[list[dict[str, Any]], float, float], None]
+
+
+class Flight:
+    """One flight run, the part every mode shares; a mode subclass supplies the hooks.
+
+    `run()` flies it and returns the `FlightResult`. See the module docstring.
+    """
+
+    def __init__(
+        self,
+        mission: Mission,
+        urls: list[str],
+        out_dir: Path,
+        options: FlyOptions,
+        meta: dict[str, str] | None = None,
+        on_status: StatusCallback | None = None,
+        on_tick: Callable[[float], None] | None = None,
+    ) -> None:
+        self.mission, self.urls, self.options = mission, urls, options
+        self.out_dir = Path(out_dir)
+        if self.out_dir.exists() and any(self.out_dir.iterdir()):
+            raise MissionError(f"{self.out_dir}: exists and is not empty; choose another --out")
+        self.on_status = on_status
+        self.on_tick = on_tick
+        self.site: Site = build_site(mission)
+        self.config = task_config(mission, self.site)
+        self._make = default_planner_factory(mission)
+        self.planner_name, self._planner = self._choose_planner()
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.log_path = self.out_dir / "flight.mcap"
+        meta = dict(meta or {})
+        meta.update(mode=options.mode, planner=self.planner_name, links=" ".join(urls))
+        self.log = FlightLog(self.log_path, mission, self.site, meta)
+        self.result = FlightResult(options.mode, self.planner_name, self.log_path, self.out_dir)
+        env = flight_env(
+            self.config, self.site, list(self.site.sensors),
+            [tuple(c) for c in self.site.starts], np.zeros(self.site.grid.shape, bool), 1,
+        )  # fmt: skip
+        self.tracker = CoverageTracker(mission, self.site, env.needed_map()[0])
+        self.links: list[Link] = []
+        self.vehicles: list[FlightVehicle] = []
+
+    # -- set-up --------------------------------------------------------------------------
+
+    def _choose_planner(self) -> tuple[str, Any]:
+        """(planner name, planner or None): the mode's choice from options and mission."""
+        raise NotImplementedError
+
+    def on_activation(self) -> None:
+        """Once the team is found: get every vehicle going (the mode's start)."""
+        raise NotImplementedError
+
+    def on_active(self, alive: list[FlightVehicle], newly_lost: list[FlightVehicle]) -> str | None:
+        """Every monitor tick while the run goes on; an end reason stops the run."""
+        raise NotImplementedError
+
+    def expects_progress(self, v: FlightVehicle) -> bool:
+        """Whether `v` should be moving now: not moving 1 m for stall_s then is a loss."""
+        return v.airborne and not v.done and v.state.armed
+
+    def _connect(self) -> None:
+        key = self.options.signing_key
+        for url in self.urls:
+
+            def on_frame(d: str, s: int, data: bytes, t: int, url: str = url) -> None:
+                self.log.frame(url, d, s, data, t)
+
+            self.links.append(connect(url, signing_key=key, on_frame=on_frame))
+        n = len(self.mission.team)
+        found: list[tuple[int, Link, VehicleState]] = []
+        deadline = time.monotonic() + self.options.discover_timeout_s
+        while time.monotonic() < deadline:
+            by_id = {s: (s, lk, st) for lk in self.links for s, st in lk.vehicles.items()}
+            found = [by_id[s] for s in sorted(by_id)]
+            if len(found) >= n and all(st.fix is not None for _, _, st in found[:n]):
+                break
+            time.sleep(0.05)
+        if len(found) < n:
+            raise LinkError(
+                f"found {len(found)} vehicle(s) on {', '.join(self.urls)}; the team has {n}"
+            )
+        for i, (sysid, link, st) in enumerate(found[:n]):
+            v = FlightVehicle(i, self.mission.team[i].id, sysid, link, st)
+            self.vehicles.append(v)
+            # the ground does not use attitude: stop that stream to save the link
+            link.send(
+                link.mav.command_long_encode(
+                    sysid, 1, M.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+                    M.MAVLINK_MSG_ID_ATTITUDE, -1, 0, 0, 0, 0, 0,
+                ),
+                sysid,
+            )  # fmt: skip
+            self.log.say(f"{v.vehicle_id}: system id {sysid} on {link.url}")
+
+    def _each(self, fn: Callable[[FlightVehicle], None], vehicles: list[FlightVehicle]) -> None:
+        """Run fn for every vehicle at once; a failure marks that vehicle lost."""
+        with concurrent.futures.ThreadPoolExecutor(max(1, len(vehicles))) as pool:
+            futures = {pool.submit(fn, v): v for v in vehicles}
+            for fut, v in futures.items():
+                try:
+                    fut.result()
+                except LinkError as err:
+                    self._lose(v, str(err))
+
+    # -- the flight ----------------------------------------------------------------------
+
+    def run(self) -> FlightResult:
+        try:
+            self._connect()
+            self.on_activation()
+            self._monitor()
+            self._land_all(wait=True)
+        except KeyboardInterrupt:
+            self.result.interrupted = True
+            self.result.end_reason = "interrupted (Ctrl-C)"
+            self.log.say("interrupted: every vehicle told to RTL", "warning")
+            self._land_all(wait=False)
+        finally:
+            self._finish()
+        return self.result
+
+    # -- monitoring ----------------------------------------------------------------------
+
+    def _clock_starts(self) -> None:
+        """Flight time counts from now (after planning), in each vehicle's clock."""
+        self._tick()
+        for v in self.vehicles:
+            if v.state.fix is not None:
+                v.boot0_ms = v.last_move_ms = v.state.fix.boot_ms
+
+    def _flight_s(self) -> float:
+        best = 0.0
+        for v in self.vehicles:
+            f = v.state.fix
+            if f is not None and v.boot0_ms is not None and not v.lost:
+                best = max(best, (f.boot_ms - v.boot0_ms) / 1000.0)
+        return best
+
+    def _tick(self) -> None:
+        if self.on_tick is not None:
+            self.on_tick(self._flight_s())
+        for v in self.vehicles:
+            fixes = v.state.take_track()
+            if not fixes:
+                continue
+            self.tracker.add(v.index, fixes)
+            for f in fixes[:: max(1, len(fixes) // 4)]:
+                self.log.fix(v.vehicle_id, f.lat_deg, f.lon_deg, f.alt_rel_m)
+            last = fixes[-1]
+            if last.alt_rel_m > 2.0:
+                v.airborne = True
+            pos = (last.lat_deg, last.lon_deg)
+            if v.last_move_pos is None or _dist_m(v.last_move_pos, pos) > 1.0:
+                v.last_move_pos, v.last_move_ms = pos, last.boot_ms
+        if self.tracker.complete and self.result.completion_s is None:
+            self.result.completion_s = self._flight_s()
+            self.log.say(f"area covered after {self.result.completion_s:.1f} s of flight")
+
+    def _check_losses(self) -> list[FlightVehicle]:
+        newly = []
+        for v in self.vehicles:
+            if v.lost:
+                continue
+            age = v.state.heartbeat_age_s
+            if age > self.options.loss_timeout_s:
+                self._lose(v, f"no heartbeat for {age:.1f} s")
+                newly.append(v)
+                continue
+            f = v.state.fix
+            if (
+                f is not None
+                and self.expects_progress(v)
+                and f.boot_ms - v.last_move_ms > self.options.stall_s * 1e3
+            ):
+                self._lose(v, f"no progress for {self.options.stall_s:g} s")
+                newly.append(v)
+            if v.airborne and v.state.on_ground:
+                if not v.done:
+                    self.log.say(f"{v.vehicle_id}: landed")
+                v.done = True
+                v.airborne = False  # until it takes off again (a re-plan may send it up)
+        return newly
+
+    def _lose(self, v: FlightVehicle, why: str) -> None:
+        if v.lost:
+            return
+        v.lost = why
+        self.result.losses.append(f"{v.vehicle_id}: {why}")
+        self.log.say(f"{v.vehicle_id} lost: {why}", "error")
+
+    def _monitor(self) -> None:
+        last_stats = 0.0
+        while True:
+            self._tick()
+            newly = self._check_losses()
+            alive = [v for v in self.vehicles if not v.lost]
+            flight_s = self._flight_s()
+            now = time.monotonic()
+            if now - last_stats >= 0.5:
+                self.log.stats(self.tracker, flight_s)
+                self.log.coverage(self.tracker)
+                if self.on_status:
+                    self.on_status(self._rows(), self.tracker.fraction, flight_s)
+                last_stats = now
+            if self.tracker.complete:
+                self.result.end_reason = "area covered"
+                break
+            if not alive:
+                self.result.end_reason = "no vehicle left"
+                break
+            if flight_s >= self.options.time_limit_s:
+                self.result.end_reason = f"time limit ({self.options.time_limit_s:g} s)"
+                break
+            end = self.on_active(alive, newly)
+            if end is not None:
+                self.result.end_reason = end
+                break
+            time.sleep(TICK_S)
+        self.log.stats(self.tracker, self._flight_s())
+        self.log.coverage(self.tracker)
+
+    def _rows(self) -> list[dict[str, Any]]:
+        rows = []
+        for v in self.vehicles:
+            s = v.state.snapshot()
+            s["vehicle"] = v.vehicle_id
+            s["status"] = f"lost ({v.lost})" if v.lost else ("done" if v.done else "flying")
+            rows.append(s)
+        return rows
+
+    def _cell_of(self, v: FlightVehicle) -> tuple[int, int]:
+        f = v.state.fix
+        if f is None:
+            return tuple(int(x) for x in self.site.starts[v.index])
+        r, c = self.tracker.position(f.lat_deg, f.lon_deg)
+        return math.floor(r), math.floor(c)
+
+    # -- the end -------------------------------------------------------------------------
+
+    def _land_all(self, wait: bool) -> None:
+        # a vehicle lost for lack of progress may still hear us: send it home too
+        flying = [
+            v
+            for v in self.vehicles
+            if not v.state.on_ground and v.state.heartbeat_age_s < self.options.loss_timeout_s
+        ]
+
+        def go_home(v: FlightVehicle) -> None:
+            cmd.rtl(v.link, v.sysid)
+            self.log.say(f"{v.vehicle_id}: RTL")
+
+        self._each(go_home, flying)
+        if not wait:
+            return
+        deadline = time.monotonic() + self.options.land_timeout_s
+        while time.monotonic() < deadline:
+            self._tick()
+            self._check_losses()
+            if all(
+                v.state.on_ground or v.state.heartbeat_age_s > self.options.loss_timeout_s
+                for v in self.vehicles
+            ):
+                break
+            time.sleep(TICK_S)
+        self.log.say("every vehicle landed or lost")
+
+    def _finish(self) -> None:
+        r = self.result
+        r.covered_fraction = self.tracker.fraction
+        r.completed = self.tracker.complete
+        r.flight_s = self._flight_s()
+        r.distance_m = {v.vehicle_id: self.tracker.path_m.get(v.index, 0.0) for v in self.vehicles}
+        self.log.say(
+            f"flight ended ({r.end_reason}): coverage {r.covered_fraction:.3f}, "
+            f"{len(r.losses)} lost, {r.replans} re-plans"
+        )
+        self.log.finish(r.outcome())
+        for link in self.links:
+            link.close()
+
+
+def _dist_m(a: tuple[float, float], b: tuple[float, float]) -> float:
+    dn = (b[0] - a[0]) * 111_320.0
+    de = (b[1] - a[1]) * 111_320.0 * math.cos(math.radians(a[0]))
+    return math.hypot(dn, de)
