@@ -5,6 +5,6 @@ A leaf package (mcap and the standard library only), importable from the mission
 
 from uavcover.record.reader import format_summary, read_summary
 from uavcover.record.schemas import SCHEMAS, stamp
-from uavcover.record.writer import LogWriter
+from uavcover.record.writer import LogSink, LogWriter
 
-__all__ = ["SCHEMAS", "LogWriter", "format_summary", "read_summary", "stamp"]
+__all__ = ["SCHEMAS", "LogSink", "LogWriter", "format_summary", "read_summary", "stamp"]

@@ -4,14 +4,20 @@
 nanosecond log times, and flushes the current chunk every `flush_every_s` seconds of wall
 time or `flush_every_messages` messages: a crash loses at most what came after the last
 flush. Use it as a context manager; the summary and footer are written on exit.
+
+Sinks (`LogSink`, e.g. the live WebSocket server of `record.live`) get every channel as
+it is registered and every message with the very bytes written to the file, so what is
+served is what is logged. A sink must return at once (it is called on the writer's
+thread, which is the flight's).
 """
 
 from __future__ import annotations
 
 import json
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Protocol
 
 from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import CompressionType, Writer
@@ -19,6 +25,16 @@ from mcap.writer import CompressionType, Writer
 from uavcover import __version__
 from uavcover.errors import LogError
 from uavcover.record.schemas import SCHEMAS
+
+
+class LogSink(Protocol):
+    """Receives what a `LogWriter` writes, as it writes it (must not block)."""
+
+    def add_channel(self, topic: str, schema_name: str, schema_data: bytes) -> None:
+        """A new JSON channel with its JSON schema (encoding `jsonschema`)."""
+
+    def add_message(self, topic: str, data: bytes, log_time_ns: int) -> None:
+        """One JSON message on a channel announced before."""
 
 
 class LogWriter:
@@ -32,6 +48,7 @@ class LogWriter:
         flush_every_s: float = 1.0,
         flush_every_messages: int = 2000,
         chunk_size: int = 1 << 20,
+        sinks: Sequence[LogSink] = (),
     ) -> None:
         self.path = Path(path)
         try:
@@ -43,6 +60,8 @@ class LogWriter:
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._seq: dict[int, int] = {}
+        self._topics: dict[str, str] = {}
+        self._sinks = list(sinks)
         self._flush_s = flush_every_s
         self._flush_n = flush_every_messages
         self._since_flush = 0
@@ -59,17 +78,22 @@ class LogWriter:
         cid = self._channels.get(topic)
         if cid is not None:
             return cid
+        schema_data = json.dumps(SCHEMAS[schema_name]).encode()
         sid = self._schemas.get(schema_name)
         if sid is None:
-            schema = SCHEMAS[schema_name]
-            sid = self._w.register_schema(
-                schema_name, SchemaEncoding.JSONSchema, json.dumps(schema).encode()
-            )
+            sid = self._w.register_schema(schema_name, SchemaEncoding.JSONSchema, schema_data)
             self._schemas[schema_name] = sid
         cid = self._w.register_channel(topic, MessageEncoding.JSON, sid)
         self._channels[topic] = cid
+        self._topics[topic] = schema_name
         self._seq[cid] = 0
+        for sink in self._sinks:
+            sink.add_channel(topic, schema_name, schema_data)
         return cid
+
+    def topics(self) -> dict[str, str]:
+        """Every topic written so far -> its schema name, in the order they appeared."""
+        return dict(self._topics)
 
     def write(
         self, topic: str, schema_name: str, message: dict[str, Any], log_time_ns: int
@@ -81,6 +105,8 @@ class LogWriter:
             cid, log_time=log_time_ns, data=data, publish_time=log_time_ns, sequence=self._seq[cid]
         )
         self._seq[cid] += 1
+        for sink in self._sinks:
+            sink.add_message(topic, data, log_time_ns)
         self.messages += 1
         self._since_flush += 1
         if (
