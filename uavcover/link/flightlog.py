@@ -10,7 +10,12 @@ Topics:
     /mavlink/raw            uavcover.MavlinkFrame  every MAVLink frame, both directions
 
 Log times are the ground's wall clock. The writer flushes every second (crash-safe up to
-the last second); writes from the link threads are serialized.
+the last second); writes from the link threads are serialized. Sinks (`fly --live`'s
+WebSocket server) get every channel and message as written.
+
+`layout.json` beside the log is the Foxglove layout of it (`record.layout`): written at
+the start for the topics the flight will have, so a crew watching live can import it,
+and again at the end from the topics the log actually holds.
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ import base64
 import json
 import threading
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,8 +35,9 @@ from uavcover.mission.exports import geojson_collection
 from uavcover.mission.items import VehicleMission
 from uavcover.mission.load import Mission
 from uavcover.mission.site import Site
-from uavcover.mission.trace import coverage_grid
-from uavcover.record import LogWriter, stamp
+from uavcover.mission.trace import coverage_grid, layout_view
+from uavcover.record import LogSink, LogWriter, stamp
+from uavcover.record.layout import FIX, FLIGHT_TOPICS, write_layout
 from uavcover.record.schemas import LOG_LEVEL
 
 _COV = [0.0] * 9
@@ -39,11 +46,22 @@ _COV = [0.0] * 9
 class FlightLog:
     """Records one flight; see the module docstring."""
 
-    def __init__(self, path: Path, mission: Mission, site: Site, meta: dict[str, str]) -> None:
+    def __init__(
+        self,
+        path: Path,
+        mission: Mission,
+        site: Site,
+        meta: dict[str, str],
+        sinks: Sequence[LogSink] = (),
+    ) -> None:
         self.mission, self.site = mission, site
         self.path = path
+        self.layout_path = path.with_name("layout.json")
+        self._view = layout_view(site)
+        expected = {f"/fly/{v.id}/fix": FIX for v in mission.team} | FLIGHT_TOPICS
+        write_layout(self.layout_path, expected, self._view)
         self._lock = threading.Lock()
-        self.log = LogWriter(path, profile="uavcover")
+        self.log = LogWriter(path, profile="uavcover", sinks=sinks)
         now = time.time_ns()
         self.log.attach("mission.yaml", "application/yaml", mission.text.encode(), now)
         self.log.metadata("uavcover.flight", meta)
@@ -131,3 +149,4 @@ class FlightLog:
                 {k: v if isinstance(v, str) else json.dumps(v) for k, v in outcome.items()},
             )
             self.log.close()
+            write_layout(self.layout_path, self.log.topics(), self._view)

@@ -285,7 +285,7 @@ def plan_mission(
 
         t0 = time.perf_counter()
         recorder.finish(runs)
-        files = [*write_outputs(tmp, mission, site, runs, config), "plan.mcap"]
+        files = [*write_outputs(tmp, mission, site, runs, config), "plan.mcap", "layout.json"]
         if out_dir.exists():
             out_dir.rmdir()
         os.replace(tmp, out_dir)

@@ -13,6 +13,10 @@ grid's outer corner on the last row, x along the columns, y against the rows; ce
 are 0 = needs no coverage, 1 = not yet seen, 2 = seen. Each planner is written as soon as
 its rollout ends and the writer flushes every second, so a crash loses at most the last
 second; /mission/geojson is published at t = 0 without, then again with, the plans.
+
+`finish` writes `layout.json` beside the log (`record.layout`): the flown planner's
+vehicles and coverage shown, the other planners' listed but hidden, every planner's
+covered fraction plotted.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from uavcover.mission.exports import geojson_collection
 from uavcover.mission.load import Mission
 from uavcover.mission.site import Site
 from uavcover.record import LogWriter, stamp
+from uavcover.record.layout import View, write_layout
 from uavcover.record.schemas import LOG_LEVEL
 
 _COV = [0.0] * 9
@@ -57,6 +62,7 @@ class RunRecorder:
         from uavcover.mission.write import grid_info
 
         self.mission, self.site, self.start_ns = mission, site, start_ns
+        self.path, self.planners = path, list(planners)
         self.step_ns = round(site.grid.cell_m / mission.speed_m_s * 1e9)
         self.last_ns = start_ns
         self.log = LogWriter(path, profile="uavcover")
@@ -128,6 +134,10 @@ class RunRecorder:
             )
         self.say("safety check passed for every plan", self.last_ns)
         self.close()
+        topics = self.log.topics()
+        others = tuple(f"/plan/{p}/" for p in self.planners[1:])
+        hidden = [t for t in topics if t.startswith(others) and not t.endswith("/stats")]
+        write_layout(self.path.with_name("layout.json"), topics, layout_view(self.site), hidden)
 
     def close(self) -> None:
         self.log.close()
@@ -202,6 +212,13 @@ class _Stream:
     def _grid(self, seen: np.ndarray, ts: dict[str, int]) -> dict[str, Any]:
         values = np.where(seen & self.run.needed, 2, self.values_base).astype(np.uint8)
         return coverage_grid(self.site.grid, values, ts)
+
+
+def layout_view(site: Site) -> View:
+    """Where a log's Foxglove panels look: the area's centre (frame `map`'s origin) and
+    the grid's longer side."""
+    g = site.grid
+    return View(site.frame.lat_deg, site.frame.lon_deg, max(g.rows, g.cols) * g.cell_m)
 
 
 def coverage_grid(grid: GridFrame, values: np.ndarray, timestamp: dict[str, int]) -> dict[str, Any]:
