@@ -40,6 +40,7 @@ from uavcover.link.telemetry import VehicleState
 from uavcover.mission.load import Mission
 from uavcover.mission.plan import default_planner_factory, task_config
 from uavcover.mission.site import Site, build_site
+from uavcover.record import LogSink
 
 M = mavlink
 #: Seconds between two monitor ticks (ground clock).
@@ -67,6 +68,9 @@ class FlyOptions:
     timeouts: mc.Timeouts = field(default_factory=mc.Timeouts)
     signing_key: bytes | None = None
     max_replans: int = 6
+    sinks: tuple[LogSink, ...] = ()
+    """Where the flight log also goes as it is written (`fly --live`: the WebSocket server);
+    each must return at once, as it is called from the flight loop and the link threads."""
 
 
 @dataclass
@@ -156,7 +160,7 @@ class Flight:
         self.log_path = self.out_dir / "flight.mcap"
         meta = dict(meta or {})
         meta.update(mode=options.mode, planner=self.planner_name, links=" ".join(urls))
-        self.log = FlightLog(self.log_path, mission, self.site, meta)
+        self.log = FlightLog(self.log_path, mission, self.site, meta, options.sinks)
         self.result = FlightResult(options.mode, self.planner_name, self.log_path, self.out_dir)
         env = flight_env(
             self.config, self.site, list(self.site.sensors),
