@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -10,9 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
+from shapely.geometry import Point, Polygon
 
 from uavcover.errors import MissionError
-from uavcover.mission import parse_mission
+from uavcover.mission import load_mission, parse_mission
 from uavcover.mission.exports import geojson_collection, plan_document, read_plan, waypoints_text
 from uavcover.mission.items import (
     MAV_CMD_DO_CHANGE_SPEED,
@@ -128,7 +130,14 @@ def test_plan_round_trips_through_our_reader(small, tmp_path: Path):
     incl = [p for p in fence["polygons"] if p["inclusion"]]
     excl = [p for p in fence["polygons"] if not p["inclusion"]]
     assert len(incl) == 1 and len(excl) == len(mission.no_fly)
-    assert len(incl[0]["polygon"]) == 4
+    # the takeoff, every waypoint and home lie inside the inclusion polygon (PX4 refuses a
+    # mission with a waypoint outside its fence), and the area's corners too
+    ring = Polygon([(lon, lat) for lat, lon in incl[0]["polygon"]])
+    for it in items:
+        if it.is_positional:
+            assert ring.covers(Point(it.lon_deg, it.lat_deg)), it
+    assert ring.covers(Point(home[1], home[0]))
+    assert ring.buffer(1e-7).covers(mission.area)
 
 
 def test_geojson_has_area_zones_cells_and_paths(small):
@@ -217,3 +226,25 @@ def test_a_replan_in_the_air_is_checked_from_where_the_vehicle_is(small):
     in_the_air = VehicleMission(v.id, 1, items, cells, beyond, start=here)
     with pytest.raises(MissionError, match="the return to launch crosses"):
         check_missions("hand", [in_the_air], site, trail, live, 5, 120, 1000)
+
+
+def test_the_example_missions_takeoff_lies_inside_its_own_fence(tmp_path: Path):
+    # home is outside the area; the .plan's fence once left the takeoff 102 to 130 m out
+    mission = load_mission(Path(__file__).resolve().parents[2] / "missions" / "example.yaml")
+    site = build_site(mission)
+    for m in _missions(mission, site):
+        doc = plan_document(m, mission.area, mission.no_fly, mission.speed_m_s, mission.altitude_m)
+        f = tmp_path / f"{m.vehicle_id}.plan"
+        f.write_text(json.dumps(doc, allow_nan=False))
+        items, home, fence = read_plan(f)
+        (incl,) = [p for p in fence["polygons"] if p["inclusion"]]
+        ring = Polygon([(lon, lat) for lat, lon in incl["polygon"]])
+        takeoff = items[0]
+        assert takeoff.command == MAV_CMD_NAV_TAKEOFF
+        assert not mission.area.covers(Point(takeoff.lon_deg, takeoff.lat_deg))  # outside
+        assert ring.covers(Point(takeoff.lon_deg, takeoff.lat_deg))  # yet inside the fence
+        assert ring.covers(Point(home[1], home[0]))
+        # transits: every leg between consecutive positions stays inside (the ring is convex)
+        pts = [(it.lon_deg, it.lat_deg) for it in items if it.is_positional] + [home[::-1]]
+        for a, b in itertools.pairwise(pts):
+            assert ring.buffer(1e-9).covers(shapely.LineString([a, b]))

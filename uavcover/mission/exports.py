@@ -2,8 +2,10 @@
 
 - `.plan` (QGroundControl, also MAVSDK's importer): fileType Plan, version 1, mission
   version 2, SimpleItems with the non-INT frame and plain degrees (QGC's convention),
-  plannedHomePosition, the area as geoFence inclusion polygon(s) and each no-fly zone as
-  an exclusion polygon. `read_plan` reads it back into `MissionItem`s.
+  plannedHomePosition, a geoFence (`uavcover.mission.fence`: one inclusion polygon around
+  the area, the home and launch point and every item, so the takeoff and the transits lie
+  inside it; each no-fly zone as an exclusion polygon). `read_plan` reads it back into
+  `MissionItem`s.
 - `.waypoints` (Mission Planner, MAVProxy `wp load`): index 0 is home (the ArduPilot
   convention), then the mission items. NaN parameters are written as 0, which both read
   as "default".
@@ -24,6 +26,7 @@ import shapely
 from shapely.geometry import mapping
 from shapely.geometry.base import BaseGeometry
 
+from uavcover.mission.fence import Fence, mission_fence
 from uavcover.mission.items import (
     MAV_FRAME_GLOBAL_RELATIVE_ALT,
     MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
@@ -59,8 +62,18 @@ def plan_document(
     no_fly: Sequence[BaseGeometry],
     speed_m_s: float,
     altitude_m: float,
+    fence: Fence | None = None,
 ) -> dict[str, Any]:
-    """The QGC .plan JSON object of one vehicle's mission."""
+    """The QGC .plan JSON object of one vehicle's mission.
+
+    fence: the geofence to carry; default the mission fence around the area, the
+    vehicle's home and every positional item (what `fly` uploads is built the same way).
+    """
+    if fence is None:
+        points = [mission.home] + [
+            (it.lat_deg, it.lon_deg) for it in mission.items if it.is_positional
+        ]
+        fence = mission_fence(area, no_fly, points)
     items = []
     for it in mission.items:
         positional = it.frame in _INT_TO_PLAIN
@@ -85,9 +98,11 @@ def plan_document(
         if positional:
             item.update({"Altitude": it.z, "AltitudeMode": 1, "AMSLAltAboveTerrain": None})
         items.append(item)
-    polygons = [{"inclusion": True, "polygon": r, "version": 1} for r in _rings(area)]
-    for zone in no_fly:
-        polygons += [{"inclusion": False, "polygon": r, "version": 1} for r in _rings(zone)]
+    polygons = [{"inclusion": True, "polygon": [list(p) for p in fence.inclusion], "version": 1}]
+    polygons += [
+        {"inclusion": False, "polygon": [list(p) for p in z], "version": 1}
+        for z in fence.exclusions
+    ]
     return {
         "fileType": "Plan",
         "version": 1,
