@@ -12,6 +12,7 @@ from collections.abc import Callable
 from sim.config import FaultConfig, PortPlan, SimConfig, WindConfig
 from sim.personality import AUTOPILOTS
 from sim.server import Simulator
+from sim.world import World
 
 __all__ = [
     "FlightFaults",
@@ -87,6 +88,8 @@ def config_from_options(
     kill: list[str] | None = None,
     autopilot: str = "px4",
     tcp_port: int | None = None,
+    world: str | None = None,
+    obstacle_range_m: float | None = None,
 ) -> SimConfig:
     """A validated `SimConfig` from command-line values; ValueError with a one-line reason."""
     kwargs = {}
@@ -108,6 +111,14 @@ def config_from_options(
         raise ValueError(f"--wind-from: {wind_from_deg} is not a direction in degrees")
     if link_loss_s is not None and not (math.isfinite(link_loss_s) and link_loss_s > 0):
         raise ValueError(f"--link-loss-s: {link_loss_s} must be a positive number of seconds")
+    if obstacle_range_m is not None and world is None:
+        raise ValueError("--obstacle-range: the distance sensor comes with a world; add --world")
+    if obstacle_range_m is not None:
+        if not (math.isfinite(obstacle_range_m) and 1.0 <= obstacle_range_m <= 600.0):
+            raise ValueError(f"--obstacle-range: {obstacle_range_m} m is not in 1..600")
+        kwargs["obstacle_range_m"] = obstacle_range_m
+    if world is not None:
+        kwargs["world"] = World.load(world)  # WorldError is a ValueError: one line
     return SimConfig(
         vehicles=vehicles,
         spacing_m=spacing_m,
@@ -140,11 +151,24 @@ def run_until_interrupted(
     with Simulator(config) as sim:
         for endpoint in sim.endpoints:
             echo(endpoint.describe())
+        if config.world is not None:
+            echo(
+                f"{config.world.describe()}; each vehicle senses {config.obstacle_range_m:g} m"
+                " around it (OBSTACLE_DISTANCE)"
+            )
         echo(f"running as {config.autopilot} at {config.speedup:g}x real time; Ctrl-C stops")
         t_end = None if duration_s is None else time.monotonic() + duration_s
+        told: set[int] = set()
         try:
             while not stop.is_set() and (t_end is None or time.monotonic() < t_end):
                 stop.wait(0.2)
+                for v in sim.vehicles:
+                    if not v.alive and v.system_id not in told:
+                        told.add(v.system_id)
+                        echo(
+                            f"vehicle sysid {v.system_id} lost at {v.sim_time_s:.1f} s: "
+                            f"{v.lost_reason}"
+                        )
         except KeyboardInterrupt:
             pass
 

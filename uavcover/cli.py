@@ -339,6 +339,17 @@ def sim_(
             help="Also serve MAVLink over TCP: vehicle i listens on PORT+10*i (SITL: 5760).",
         ),
     ] = None,
+    world: Annotated[
+        str | None,
+        typer.Option(
+            metavar="WORLD.geojson",
+            help="Obstacles (footprints with height_m above home) the vehicles hit and sense.",
+        ),
+    ] = None,
+    obstacle_range: Annotated[
+        float | None,
+        typer.Option(metavar="M", help="With --world: range of the distance sensor (50 m)."),
+    ] = None,
 ) -> None:
     """Run the built-in MAVLink vehicle simulator (PX4 SITL ports) until Ctrl-C."""
     from sim.launch import config_from_options, run_until_interrupted
@@ -360,6 +371,8 @@ def sim_(
             kill=kill,
             autopilot=autopilot,
             tcp_port=tcp,
+            world=world,
+            obstacle_range_m=obstacle_range,
         )
         run_until_interrupted(config, echo=typer.echo)
     except ValueError as err:

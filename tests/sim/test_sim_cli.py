@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import pytest
@@ -42,6 +43,10 @@ def test_bench_sim_json_has_the_figures() -> None:
         (["--autopilot", "inav"], "--autopilot"),
         (["--tcp", "70000"], "--tcp"),
         (["--vehicles", "3", "--tcp", "65520"], "--tcp"),
+        (["--world", "/nonexistent/w.geojson"], "no such world file"),
+        (["--world", "missions/example.yaml"], "not JSON"),
+        (["--obstacle-range", "30"], "--obstacle-range"),
+        (["--world", "missions/worlds/example-world.geojson", "--obstacle-range", "0"], "range"),
     ],
 )
 def test_sim_bad_input_is_one_line_and_exit_2(args: list[str], field: str) -> None:
@@ -109,3 +114,15 @@ def test_run_with_tcp_prints_the_tcp_ports() -> None:
     run_until_interrupted(cfg, echo=lines.append, duration_s=0.3)
     vehicle_lines = [line for line in lines if line.startswith("vehicle")]
     assert len(vehicle_lines) == 2 and all(", tcp " in line for line in vehicle_lines)
+
+
+def test_run_with_a_world_says_so_and_reports_each_loss() -> None:
+    lines: list[str] = []
+    cfg = config_from_options(
+        vehicles=2, world="missions/worlds/example-world.geojson", kill=["2@0"]
+    )
+    cfg = dataclasses.replace(cfg, ports=PortPlan.ephemeral())
+    assert cfg.obstacle_range_m == 50.0 and cfg.world is not None
+    run_until_interrupted(cfg, echo=lines.append, duration_s=0.6)
+    assert any("6 footprints" in line and "OBSTACLE_DISTANCE" in line for line in lines)
+    assert any(line.startswith("vehicle sysid 2 lost at") and "killed" in line for line in lines)
