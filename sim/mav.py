@@ -2,7 +2,7 @@
 
 Uses pymavlink's generated `common` dialect directly (not mavutil): mavutil starts in
 MAVLink 1 unless `MAVLINK20` is set and, on the first v2 byte, recreates its parser and
-silently drops the signing set-up (shared/references/mavlink.md, section 4).
+silently drops the signing set-up (it rebuilds its `mav` object, signing state and all).
 """
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
-"""The layers of DESIGN.md point one way: a module may import only its own layer and lower ones.
+"""The layers (docs/architecture.md) point one way: a module imports its own layer and lower ones.
 
     geo <- env <- planners <- learn <- mission <- link <- cli
     record: a leaf (mcap + stdlib), importable from mission upwards
     sim: a separate package; may import only uavcover.geo; only the CLI may import it
 
-planners and learn sit side by side in DESIGN.md; learn may use the planners' interface
+planners and learn sit side by side in the diagram; learn may use the planners' interface
 and evaluation harness, planners never import learn (the mission layer joins them).
 """
 

@@ -181,7 +181,7 @@ def test_pettingzoo_api_and_seed_tests() -> None:
 
 
 def test_pettingzoo_multi_step_determinism_with_every_random_stream() -> None:
-    # PettingZoo 1.27's seed test compares only one step (see shared/references/rl.md, 4).
+    # PettingZoo 1.27's parallel_seed_test compares only the first step after reset.
     from uavcover.env import parallel_env
 
     def episode(seed):

@@ -1,8 +1,8 @@
 """A local east/north metric frame centred on a point (azimuthal equidistant, WGS84).
 
 pyproj's aeqd projection centred on the mission keeps geodesic errors below a millimetre
-over tens of kilometres, where flat-earth shortcuts drift by metres (see
-shared/references/mcap_foxglove_cli_geo.md, section 5).
+over tens of kilometres, where flat-earth shortcuts (metres per degree at the centre's
+latitude) drift by metres.
 """
 
 from __future__ import annotations

@@ -86,7 +86,7 @@ TEAMS = {
 
 
 def rows() -> list[Row]:
-    """Every row of tables 1-5 (DESIGN.md's "The paper's results")."""
+    """Every row of tables 1-5 (the paper's numbers, as docs/reproduction.md prints them)."""
     out = [
         Row(1, "IQL", 40.86, "iql", "t1-iql", paper_coverage=0.99),
         Row(1, "IAC (paper algorithm)", 18.43, "iac", "t1-iac", paper_coverage=1.00),

@@ -2,7 +2,7 @@
 
 `MAVLINK20` must be in the environment before mavutil is imported: otherwise mavutil starts
 in MAVLink 1 and, on the first v2 byte, recreates its parser and silently drops the
-signing set-up (shared/references/mavlink.md, section 4).
+signing set-up (mavutil's `mavfile` switches `WIRE_PROTOCOL` and rebuilds `self.mav`).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The mission.yaml schema v1 (DESIGN.md) as pydantic models, validated once at the edge.
+"""The mission.yaml schema v1 (docs/mission.md) as pydantic models, validated once at the edge.
 
 Unknown keys are rejected. Range errors say "must be between A and B" so that the loader's
 one-line message (`mission.yaml:12 team[1].sensor.hfov_deg: must be between 1 and 179`)
@@ -100,7 +100,7 @@ class FactorsSpec(_Strict):
 
 
 class LimitsSpec(_Strict):
-    """Safety limits (an optional section beyond DESIGN.md's example; defaults shown)."""
+    """Safety limits (an optional section beyond the README's example; defaults shown)."""
 
     min_altitude_m: Annotated[float, _between(0, 10000, " m")] = 5.0
     max_altitude_m: Annotated[float, _between(1, 10000, " m")] = 120.0

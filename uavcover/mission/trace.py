@@ -1,4 +1,4 @@
-"""The MCAP log of a planning run (Foxglove JSON channels; see DESIGN.md, Conventions).
+"""The MCAP log of a planning run (Foxglove JSON channels; docs/mission.md, the log).
 
 Topics:
     /mission/geojson            foxglove.GeoJSON     area, no-fly zones, every plan (t = 0)
