@@ -99,7 +99,8 @@ class SimConfig:
     """Range of each vehicle's 360-degree distance sensor (OBSTACLE_DISTANCE), metres. The
     default covers a vehicle's neighbour cells at 20 m cells (1.5 cells diagonal = 42 m)."""
     obstacle_hz: float = 5.0
-    """Rate of OBSTACLE_DISTANCE (simulated time), sent with an ATTITUDE of the same tick."""
+    """Rate of OBSTACLE_DISTANCE (simulated time), sent after a GLOBAL_POSITION_INT of the
+    same tick."""
 
     def __post_init__(self) -> None:
         problems = []

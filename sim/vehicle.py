@@ -500,11 +500,13 @@ class Vehicle:
                 self.send(BUILDERS[msg_id](self))
             except Exception:
                 self.internal_errors += 1
-        # The distance sensor goes out right after an ATTITUDE of the same tick, so that a
-        # ground rotating the body-frame sectors by the last yaw it heard uses this one.
+        # The distance sensor goes out right after a GLOBAL_POSITION_INT of the same tick
+        # (position and heading), so that a ground placing the body-frame sectors at the
+        # last position and heading it heard uses this tick's. (ATTITUDE would do as well,
+        # but a ground may turn that stream off.)
         if (
             self.world is not None
-            and M.MAVLINK_MSG_ID_ATTITUDE in due
+            and M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT in due
             and sim_time_s + 1e-9 >= self._obstacle_due_s
         ):
             self._obstacle_due_s = sim_time_s + 1.0 / self.config.obstacle_hz - 1e-6

@@ -79,3 +79,37 @@ def test_the_checker_sees_a_violation(tmp_path: Path) -> None:
     f.write_text("import uavcover.cli\nfrom uavcover.env import core\n")
     assert _imports(f) == ["uavcover.cli", "uavcover.env"]
     assert RANK[_target("uavcover.cli")] > RANK["env"]
+
+
+def test_only_the_simulator_reads_the_world() -> None:
+    """The world (obstacles the planner does not know) is the simulator's alone: the ground
+    learns obstacles from OBSTACLE_DISTANCE. No uavcover module -- the CLI included, which
+    only hands the file's path to `sim.launch` -- imports `sim.world` or builds a `World`,
+    and nothing in the ground's layers mentions the simulator's world module."""
+    bad = []
+    for path in sorted((ROOT / "uavcover").rglob("*.py")):
+        tree = ast.parse(path.read_text(), filename=str(path))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                names = {a.name for a in node.names}
+                if node.module == "sim.world" or (node.module == "sim" and "world" in names):
+                    bad.append(f"{path.relative_to(ROOT)} imports the world ({node.module})")
+            elif isinstance(node, ast.Import):
+                bad += [
+                    f"{path.relative_to(ROOT)} imports {a.name}"
+                    for a in node.names
+                    if a.name.startswith("sim.world")
+                ]
+            elif isinstance(node, ast.Attribute) and node.attr in ("from_geojson", "load"):
+                if isinstance(node.value, ast.Name) and node.value.id == "World":
+                    bad.append(f"{path.relative_to(ROOT)}:{node.lineno} builds a World")
+    assert not bad, "\n".join(bad)
+    # and the module that does read it is the simulator's
+    world = (ROOT / "sim" / "world.py").read_text()
+    assert "def load(" in world and "class World" in world
+
+
+def test_the_world_rule_sees_a_violation(tmp_path: Path) -> None:
+    f = tmp_path / "x.py"
+    f.write_text("from sim.world import World\nw = World.load('w.geojson')\n")
+    assert "sim.world" in _imports(f)

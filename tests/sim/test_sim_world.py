@@ -212,16 +212,19 @@ def test_obstacle_distance_on_the_wire_decodes_with_pymavlink() -> None:
     try:
         _takeoff(g, 20.0)
         g.inbox.clear()
-        att = g.wait("ATTITUDE", timeout_s=2.0)
+        # the ground may stop ATTITUDE (uavcover's does); the sensor keeps reporting
+        g.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_ATTITUDE, -1)
+        g.inbox.clear()
+        pos = g.wait("GLOBAL_POSITION_INT", timeout_s=2.0)
         msg = g.wait("OBSTACLE_DISTANCE", timeout_s=2.0)
-        assert att is not None and msg is not None
+        assert pos is not None and msg is not None
         # the bytes pymavlink's own definition decodes
         raw = pym.MAVLink(None).decode(bytearray(msg.get_msgbuf()))
         assert raw.get_type() == "OBSTACLE_DISTANCE"
         assert raw.frame == pym.MAV_FRAME_BODY_FRD and raw.increment_f == 5.0
         assert raw.max_distance == 4000 and len(raw.distances) == SECTORS
-        yaw = att.yaw  # the vehicle's heading in the same tick
-        north_sector = round(math.degrees(-yaw) / 5.0) % SECTORS
+        hdg_deg = pos.hdg / 100.0  # the vehicle's heading in the same tick
+        north_sector = round(-hdg_deg / 5.0) % SECTORS
         assert raw.distances[north_sector] == pytest.approx(3000, abs=40)
         south_sector = (north_sector + 36) % SECTORS
         assert raw.distances[south_sector] == raw.max_distance + 1  # nothing there

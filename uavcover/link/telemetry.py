@@ -15,6 +15,7 @@ from collections import deque
 from dataclasses import dataclass, field
 
 from uavcover.link.mav import decode_mode, mavlink
+from uavcover.link.obstacles import Scan, decode
 
 M = mavlink
 
@@ -62,6 +63,11 @@ class VehicleState:
     statustexts: deque = field(default_factory=lambda: deque(maxlen=50))
     track: deque = field(default_factory=lambda: deque(maxlen=100_000))
     """Fixes not yet consumed by the coverage tracker (`take_track`)."""
+    scans: deque = field(default_factory=lambda: deque(maxlen=10_000))
+    """OBSTACLE_DISTANCE scans, placed at the fix and heading of their moment, not yet
+    consumed by the obstacle map (`take_scans`)."""
+    scans_unplaced: int = 0
+    """OBSTACLE_DISTANCE messages that could not be placed (no fix yet, unknown frame)."""
     lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     # -- derived -------------------------------------------------------------------------
@@ -100,6 +106,13 @@ class VehicleState:
         with self.lock:
             out = list(self.track)
             self.track.clear()
+        return out
+
+    def take_scans(self) -> list[Scan]:
+        """The obstacle scans received since the last call, oldest first."""
+        with self.lock:
+            out = list(self.scans)
+            self.scans.clear()
         return out
 
     # -- update --------------------------------------------------------------------------
@@ -141,6 +154,19 @@ class VehicleState:
                 if msg.hdg != 65535:
                     self.heading_deg = msg.hdg / 100.0
                 self.ground_speed_m_s = math.hypot(msg.vx, msg.vy) / 100.0
+            elif kind == "OBSTACLE_DISTANCE":
+                # placed at the latest fix and heading: a vehicle sends it right after the
+                # GLOBAL_POSITION_INT of the same moment (the simulator does)
+                f = self.fix
+                scan = (
+                    None
+                    if f is None
+                    else decode(msg, f.lat_deg, f.lon_deg, f.alt_rel_m, self.heading_deg)
+                )
+                if scan is None:
+                    self.scans_unplaced += 1
+                else:
+                    self.scans.append(scan)
             elif kind == "EXTENDED_SYS_STATE":
                 self.landed_state = msg.landed_state
             elif kind == "SYS_STATUS":
