@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from uavcover.errors import LinkError, MissionError
+from uavcover.errors import LinkError
 from uavcover.link import commands as cmd
 from uavcover.link import mission as mc
 from uavcover.link.connection import Link, connect
@@ -38,6 +38,7 @@ from uavcover.link.flightlog import FlightLog
 from uavcover.link.mav import mavlink
 from uavcover.link.telemetry import VehicleState
 from uavcover.mission.load import Mission
+from uavcover.mission.outdir import require_empty_dir
 from uavcover.mission.plan import default_planner_factory, task_config
 from uavcover.mission.site import Site, build_site
 from uavcover.record import LogSink
@@ -148,8 +149,7 @@ class Flight:
     ) -> None:
         self.mission, self.urls, self.options = mission, urls, options
         self.out_dir = Path(out_dir)
-        if self.out_dir.exists() and any(self.out_dir.iterdir()):
-            raise MissionError(f"{self.out_dir}: exists and is not empty; choose another --out")
+        require_empty_dir(self.out_dir)
         self.on_status = on_status
         self.on_tick = on_tick
         self.site: Site = build_site(mission)

@@ -36,6 +36,7 @@ from uavcover.env.rollout import Episodes, collect
 from uavcover.errors import ConfigError, MissionError
 from uavcover.mission.items import MAV_CMD_NAV_WAYPOINT, VehicleMission, build_items, waypoint_track
 from uavcover.mission.load import Mission
+from uavcover.mission.outdir import require_empty_dir
 from uavcover.mission.route import free_path
 from uavcover.mission.safety import check_missions
 from uavcover.mission.site import Site, build_site
@@ -226,8 +227,7 @@ def plan_mission(
             on_phase(name, timings[name])
 
     out_dir = Path(out_dir)
-    if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
-        raise MissionError(f"{out_dir}: exists and is not empty; choose another --out")
+    require_empty_dir(out_dir)
     names = list(planners or mission.planners)
     make = planner_factory or default_planner_factory(mission)
     start_ns = start_ns if start_ns is not None else time.time_ns()

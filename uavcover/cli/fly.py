@@ -1,0 +1,202 @@
+"""`uavcover fly`: fly a mission over MAVLink (or on the built-in simulator)."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from typing import TYPE_CHECKING, Annotated
+
+import typer
+
+from uavcover.cli.app import app
+from uavcover.cli.common import default_out_dir, fail, signing_key
+from uavcover.errors import InputError
+
+if TYPE_CHECKING:
+    from uavcover.link.fly import FlightResult
+
+
+def _kill_faults(texts: list[str], team_ids: list[str]) -> dict[int, float]:
+    """['VEHICLE@SECONDS'] (team id or system id) -> {vehicle index: simulated time}."""
+    out: dict[int, float] = {}
+    for text in texts:
+        who, sep, at = text.partition("@")
+        index = team_ids.index(who) if who in team_ids else None
+        if index is None and who.isdigit() and 1 <= int(who) <= len(team_ids):
+            index = int(who) - 1
+        try:
+            t_s = float(at)
+        except ValueError:
+            t_s = -1.0
+        if not sep or index is None or not t_s >= 0:
+            fail(
+                f"--kill: {text!r} is not VEHICLE@SECONDS with VEHICLE one of "
+                f"{', '.join(team_ids)} (or 1..{len(team_ids)}) and SECONDS >= 0"
+            )
+        out[index] = t_s
+    return out
+
+
+@app.command("fly")
+def fly(
+    mission_file: Annotated[str, typer.Argument(metavar="MISSION.yaml", help="The mission file.")],
+    connect: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--connect",
+            metavar="URL",
+            help="A vehicle's MAVLink URL (repeat), e.g. udpin:0.0.0.0:14550.",
+        ),
+    ] = None,
+    sim: Annotated[bool, typer.Option("--sim", help="Fly on the built-in simulator.")] = False,
+    mode: Annotated[
+        str, typer.Option(help="static (upload plans) or reactive (policy in the loop).")
+    ] = ("static"),
+    planner: Annotated[
+        str | None, typer.Option(help="Planner flown (static) or deciding (reactive).")
+    ] = None,
+    speedup: Annotated[
+        float, typer.Option(help="--sim: simulated seconds per wall second.")
+    ] = 10.0,
+    sim_autopilot: Annotated[
+        str,
+        typer.Option(metavar="px4|ardupilot", help="--sim: the autopilot the vehicles play."),
+    ] = "px4",
+    kill: Annotated[
+        list[str] | None,
+        typer.Option(
+            metavar="VEHICLE@SECONDS",
+            help="--sim: that vehicle (team id or sysid) dies at that flight time (repeat).",
+        ),
+    ] = None,
+    out: Annotated[
+        str | None, typer.Option(help="Output directory (default logs/<name>-fly-<timestamp>/).")
+    ] = None,
+    time_limit: Annotated[float, typer.Option(help="Flight seconds before the run ends.")] = 3600.0,
+    loss_timeout: Annotated[
+        float, typer.Option(help="Seconds without a heartbeat before a vehicle is lost.")
+    ] = 3.0,
+    signing_key_file: Annotated[
+        str | None,
+        typer.Option(help="Signing key file (else $UAVCOVER_SIGNING_KEY; 64 hex digits)."),
+    ] = None,
+    policy: Annotated[
+        str | None, typer.Option(help="Checkpoint for a learned planner (overrides the file's).")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Upload and fly the mission over MAVLink (or on the simulator), react, record to MCAP."""
+    import contextlib
+    import dataclasses
+    from pathlib import Path
+
+    from uavcover.errors import LinkError
+    from uavcover.link.fly import FlyOptions, fly
+    from uavcover.mission import load_mission
+    from uavcover.mission.outdir import require_empty_dir
+
+    _check_flags(mode, sim, connect, kill, sim_autopilot, speedup, time_limit, loss_timeout)
+    try:
+        mission = load_mission(mission_file)
+        if policy is not None:
+            mission = dataclasses.replace(mission, policy=policy)
+        key = signing_key(signing_key_file)
+        faults = _kill_faults(kill or [], [v.id for v in mission.team])
+        out_dir = Path(out) if out else default_out_dir(mission.output, f"{mission.name}-fly")
+        require_empty_dir(out_dir)
+    except InputError as err:
+        fail(str(err))
+    options = FlyOptions(
+        mode=mode,
+        planner=planner,
+        time_limit_s=time_limit,
+        loss_timeout_s=loss_timeout,
+        signing_key=key,
+        land_timeout_s=max(60.0, 3600.0 / speedup) if sim else 600.0,
+    )
+    meta = {
+        "sim": str(sim),
+        "speedup": f"{speedup:g}" if sim else "",
+        "sim_autopilot": sim_autopilot if sim else "",
+        "argv": " ".join(sys.argv),
+    }
+    with contextlib.ExitStack() as stack:
+        urls = list(connect or [])
+        on_tick = None
+        if sim:
+            from sim import Simulator
+            from sim.launch import FlightFaults, flight_sim_config
+
+            config = flight_sim_config(
+                len(mission.team), mission.home[0], mission.home[1], speedup,
+                mission.wind_speed_m_s, mission.wind_from_deg, mission.turbulence,
+                signing_key=key, autopilot=sim_autopilot,
+            )  # fmt: skip
+            simulator = stack.enter_context(Simulator(config))
+            urls = [e.url for e in simulator.endpoints]
+            on_tick = FlightFaults(simulator, faults)
+
+        display = None
+        if not as_json and sys.stdout.isatty():
+            from uavcover.link.display import LiveDisplay
+
+            display = stack.enter_context(LiveDisplay(mission.name))
+        try:
+            on_status = display.update if display else None
+            result = fly(mission, urls, out_dir, options, meta, on_status, on_tick)
+        except InputError as err:
+            fail(str(err))
+            return
+        except LinkError as err:
+            typer.echo(f"error: {err}", err=True)
+            raise typer.Exit(code=1) from None
+    if as_json:
+        typer.echo(json.dumps({"log": str(result.log_path), **result.outcome()}))
+    else:
+        _print_outcome(mission.name, result)
+    if result.interrupted:
+        raise typer.Exit(code=130)
+
+
+def _check_flags(
+    mode: str,
+    sim: bool,
+    connect: list[str] | None,
+    kill: list[str] | None,
+    sim_autopilot: str,
+    speedup: float,
+    time_limit: float,
+    loss_timeout: float,
+) -> None:
+    """Fail (exit 2) on a flag that is wrong alone or with the others."""
+    if mode not in ("static", "reactive"):
+        fail(f"--mode: {mode!r} is not static or reactive")
+    if sim == bool(connect):
+        fail("give --sim or --connect URL (one per vehicle), not both and not neither")
+    if kill and not sim:
+        fail("--kill: faults are injected by the simulator; use it with --sim")
+    if sim_autopilot not in ("px4", "ardupilot"):
+        fail(f"--sim-autopilot: {sim_autopilot!r} is not px4 or ardupilot")
+    if sim_autopilot != "px4" and not sim:
+        fail("--sim-autopilot: the autopilot is the simulator's; use it with --sim")
+    if not (math.isfinite(speedup) and 0 < speedup <= 200):
+        fail(f"--speedup: {speedup} is not in (0, 200]")
+    if not (math.isfinite(time_limit) and time_limit > 0):
+        fail(f"--time-limit: {time_limit} must be a positive number of seconds")
+    if not (math.isfinite(loss_timeout) and loss_timeout > 0):
+        fail(f"--loss-timeout: {loss_timeout} must be a positive number of seconds")
+
+
+def _print_outcome(name: str, result: FlightResult) -> None:
+    """The flight's outcome in a few lines: how it ended, coverage, losses, the log."""
+    o = result.outcome()
+    done = f"full coverage after {o['completion_s']:.1f} s" if o["completed"] else "not complete"
+    typer.echo(
+        f"{name}: {o['mode']} flight ({result.planner}) ended: {o['end_reason']}; "
+        f"coverage {o['covered_fraction']:.3f}, {done}; flight {o['flight_s']:.1f} s; "
+        f"{len(o['losses'])} lost, {o['replans']} re-plans"
+    )
+    for loss in o["losses"]:
+        typer.echo(f"  lost {loss}")
+    typer.echo(f"log: {result.log_path}")
