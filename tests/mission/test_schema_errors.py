@@ -168,3 +168,17 @@ def test_geojson_area_with_hole_and_multipolygon(tmp_path: Path) -> None:
     assert m.area.geom_type == "MultiPolygon"
     assert len(m.area.geoms[0].interiors) == 1
     assert re.match(r"small-test", m.name)
+
+
+def test_every_registered_planner_is_a_valid_mission_planner() -> None:
+    """The registry is the one list of names: learned planners (iac, iql) and optimal too."""
+    from uavcover.mission.load import find_planner
+    from uavcover.planners import planner_names
+
+    for name in ["iac", "iql", "emac", "optimal"]:
+        mission = parse_mission(_sub("planners: [nrl]", f"planners: [{name}, nrl]"))
+        assert mission.planners[0] == name
+    find_planner("iac")
+    assert {"nrl", "frontier", "emac", "iac", "iql", "optimal"} <= set(planner_names())
+    with pytest.raises(MissionError, match="choose from .*iac"):
+        parse_mission(_sub("planners: [nrl]", "planners: [astar]"))

@@ -11,7 +11,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import shapely
@@ -22,9 +22,30 @@ from ruamel.yaml.error import MarkedYAMLError
 from shapely.geometry import shape
 from shapely.geometry.base import BaseGeometry
 
-from uavcover.errors import MissionError
+from uavcover.errors import ConfigError, MissionError
 from uavcover.geo import LocalFrame
-from uavcover.mission.schema import PLANNER_NAMES, MissionSpec, PolygonSpec
+from uavcover.mission.schema import MissionSpec, PolygonSpec
+
+if TYPE_CHECKING:
+    from uavcover.planners.base import PlannerInfo
+
+
+def find_planner(name: str) -> PlannerInfo:
+    """The planner registry's entry for `name`; ConfigError if no planner has that name.
+
+    The registry is the one list of planner names. The learned planners register when
+    `uavcover.learn` is imported, which loads torch, so that happens only for a name the
+    classical planners do not have.
+    """
+    from uavcover.planners import planner_info
+
+    try:
+        return planner_info(name)
+    except ConfigError:
+        import uavcover.learn  # noqa: F401  (registers emac, iac, iql)
+
+        return planner_info(name)
+
 
 #: Launch points farther than this from the area are refused (the local frame stays exact).
 MAX_LAUNCH_DISTANCE_M = 10_000.0
@@ -226,10 +247,15 @@ def _check(spec: MissionSpec, where: _Locator, base_dir: Path, text: str, path: 
         _check_launch(launch, area, no_fly, frame, where, loc)
         team.append(Vehicle(v.id, v.sensor.hfov_deg, v.sensor.footprint_m, tuple(launch)))
     for i, name in enumerate(spec.planners):
-        if name not in PLANNER_NAMES:
+        try:
+            find_planner(name)
+        except ConfigError:
+            from uavcover.planners import planner_names
+
             raise where.error(
-                ("planners", i), f"unknown planner {name!r}; choose from {', '.join(PLANNER_NAMES)}"
-            )
+                ("planners", i),
+                f"unknown planner {name!r}; choose from {', '.join(planner_names())}",
+            ) from None
         if name in spec.planners[:i]:
             raise where.error(("planners", i), f"planner {name!r} is listed twice")
     if spec.factors.dropout.min_agents > len(team):

@@ -35,7 +35,7 @@ from uavcover.env import CoverageEnv, MapSpec, TaskConfig
 from uavcover.env.rollout import Episodes, collect
 from uavcover.errors import ConfigError, MissionError
 from uavcover.mission.items import MAV_CMD_NAV_WAYPOINT, VehicleMission, build_items, waypoint_track
-from uavcover.mission.load import Mission
+from uavcover.mission.load import Mission, find_planner
 from uavcover.mission.outdir import require_empty_dir
 from uavcover.mission.route import free_path
 from uavcover.mission.safety import check_missions
@@ -127,25 +127,14 @@ def default_planner_factory(mission: Mission) -> PlannerFactory:
     """get_planner from uavcover.planners; learned ones get the mission's policy."""
 
     def make(name: str) -> Any:
-        try:
-            from uavcover.planners import get_planner, planner_info
-        except ImportError as err:
-            raise MissionError(f"planners: the planners package is not available ({err})") from None
-        try:
-            try:
-                info = planner_info(name)
-            except ConfigError:
-                # learned planners register themselves when their layer is imported
-                import uavcover.learn  # noqa: F401
+        from uavcover.planners import get_planner, planner_names
 
-                info = planner_info(name)
-        except (ConfigError, ImportError):
-            if name == "emac":
-                raise MissionError(
-                    "planners: 'emac' (the learned policy) is not available yet in this "
-                    "build; plan with the classical ones meanwhile, e.g. planners: [nrl]"
-                ) from None
-            raise MissionError(f"planners: unknown planner {name!r}") from None
+        try:
+            info = find_planner(name)
+        except ConfigError:
+            raise MissionError(
+                f"planners: unknown planner {name!r}; choose from {', '.join(planner_names())}"
+            ) from None
         if not info.learned:
             return get_planner(name)
         try:

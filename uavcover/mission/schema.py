@@ -12,10 +12,6 @@ from typing import Annotated, Any
 
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, StrictStr
 
-#: Planner names a mission may ask for. `emac` is accepted by the schema and refused by the
-#: planning step until the learned policy exists (its message names the fix).
-PLANNER_NAMES = ("emac", "nrl", "frontier", "lawnmower", "random")
-
 
 def _between(lo: float, hi: float, unit: str = ""):
     def check(v: float) -> float:
