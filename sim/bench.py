@@ -14,6 +14,7 @@ import socket
 import time
 
 from sim.config import PortPlan, SimConfig, WindConfig
+from sim.mav import mavlink
 from sim.mission_server import MISSION, MissionItem
 from sim.modes import Mode
 from sim.server import Simulator
@@ -24,15 +25,15 @@ __all__ = ["bench_sim", "print_report", "square_mission"]
 def square_mission(
     lat_deg: float, lon_deg: float, side_m: float, alt_m: float, laps: int = 1
 ) -> list[MissionItem]:
-    """Takeoff, `laps` squares of `side_m` north-east of the point, RTL (frame 6 items)."""
+    """Takeoff, `laps` squares of `side_m` north-east of the point, RTL (relative-alt items)."""
     dlat = side_m / 111_320.0
     dlon = dlat / math.cos(math.radians(lat_deg))
     corners = [(dlat, 0.0), (dlat, dlon), (0.0, dlon), (0.0, 0.0)] * laps
     items = [
         MissionItem(
             0,
-            6,
-            22,
+            mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            mavlink.MAV_CMD_NAV_TAKEOFF,
             1,
             1,
             0.0,
@@ -49,8 +50,8 @@ def square_mission(
         items.append(
             MissionItem(
                 len(items),
-                6,
-                16,
+                mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                mavlink.MAV_CMD_NAV_WAYPOINT,
                 0,
                 1,
                 0.0,
@@ -63,7 +64,8 @@ def square_mission(
                 MISSION,
             )
         )
-    items.append(MissionItem(len(items), 2, 20, 0, 1, 0.0, 0.0, 0.0, 0.0, 0, 0, 0.0, MISSION))
+    frame, rtl = mavlink.MAV_FRAME_MISSION, mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH
+    items.append(MissionItem(len(items), frame, rtl, 0, 1, 0.0, 0.0, 0.0, 0.0, 0, 0, 0.0, MISSION))
     return items
 
 

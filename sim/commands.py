@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from sim.mav import mavlink
+from sim.mav import FORCE_ARM_MAGIC, RELATIVE_FRAMES, mavlink
 from sim.modes import Mode
 
 if TYPE_CHECKING:
@@ -31,8 +31,6 @@ ACCEPTED, DENIED, UNSUPPORTED, FAILED = (
     M.MAV_RESULT_FAILED,
 )
 TEMPORARILY_REJECTED = M.MAV_RESULT_TEMPORARILY_REJECTED
-_FORCE_MAGIC = 21196  # param2 of ARM_DISARM that forces it (MAVLink spec)
-_RELATIVE_FRAMES = {3, 6, 10, 11}
 
 
 def _finite(value: float) -> bool:
@@ -45,7 +43,7 @@ def _position(v: Vehicle, msg: mavlink.MAVLink_message) -> tuple[float, float, f
         if msg.x == 0 and msg.y == 0:
             return None
         lat, lon, z = msg.x * 1e-7, msg.y * 1e-7, msg.z
-        alt = z if msg.frame in _RELATIVE_FRAMES else z - v.home_alt_amsl_m
+        alt = z if msg.frame in RELATIVE_FRAMES else z - v.home_alt_amsl_m
     else:
         if not (_finite(msg.param5) and _finite(msg.param6)):
             return None
@@ -77,7 +75,7 @@ def _execute(v: Vehicle, msg: mavlink.MAVLink_message) -> int:
     cmd = msg.command
     p1, p2 = msg.param1, msg.param2
     if cmd == M.MAV_CMD_COMPONENT_ARM_DISARM:
-        force = _finite(p2) and int(p2) == _FORCE_MAGIC
+        force = _finite(p2) and int(p2) == FORCE_ARM_MAGIC
         if _finite(p1) and p1 >= 0.5:
             return ACCEPTED if v.arm(force=force) else DENIED
         return ACCEPTED if v.disarm("commanded", force=force) else DENIED
@@ -90,7 +88,7 @@ def _execute(v: Vehicle, msg: mavlink.MAVLink_message) -> int:
     if cmd == M.MAV_CMD_NAV_TAKEOFF:
         alt = msg.param7 if msg.get_type() == "COMMAND_LONG" else msg.z
         alt_rel = (alt - v.home_alt_amsl_m) if _finite(alt) else math.nan
-        if msg.get_type() == "COMMAND_INT" and msg.frame in _RELATIVE_FRAMES and _finite(alt):
+        if msg.get_type() == "COMMAND_INT" and msg.frame in RELATIVE_FRAMES and _finite(alt):
             alt_rel = alt
         if not _finite(alt_rel) or alt_rel < 1.0:
             alt_rel = v.params["MIS_TAKEOFF_ALT"]

@@ -16,7 +16,38 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink.dialects.v20 import common as mavlink
 
-__all__ = ["Codec", "LinkCounters", "mavlink", "signing_timestamp_now", "split_frames"]
+__all__ = [
+    "FORCE_ARM_MAGIC",
+    "GLOBAL_FRAMES",
+    "RELATIVE_FRAMES",
+    "Codec",
+    "LinkCounters",
+    "mavlink",
+    "signing_timestamp_now",
+    "split_frames",
+]
+
+_F = mavlink
+#: Frames whose x/y are latitude/longitude, each with its "_INT" twin.
+GLOBAL_FRAMES = frozenset(
+    {
+        _F.MAV_FRAME_GLOBAL, _F.MAV_FRAME_GLOBAL_INT,
+        _F.MAV_FRAME_GLOBAL_RELATIVE_ALT, _F.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        _F.MAV_FRAME_GLOBAL_TERRAIN_ALT, _F.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+    }
+)  # fmt: skip
+#: Global frames whose z is above home; terrain frames too, as the simulated ground is flat
+#: at home's altitude.
+RELATIVE_FRAMES = frozenset(
+    {
+        _F.MAV_FRAME_GLOBAL_RELATIVE_ALT, _F.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        _F.MAV_FRAME_GLOBAL_TERRAIN_ALT, _F.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+    }
+)  # fmt: skip
+#: MAV_CMD_COMPONENT_ARM_DISARM param2 that forces arming or disarming (common.xml names
+#: the value in the param's description only; pymavlink has no constant for it). The
+#: ground side (uavcover.link.mav) has its own: the two packages share nothing but the wire.
+FORCE_ARM_MAGIC = 21196
 
 # MAVLink signing timestamps count 10 microsecond units since 2015-01-01 00:00 UTC.
 _SIGNING_EPOCH_UNIX_S = 1420070400

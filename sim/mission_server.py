@@ -19,7 +19,7 @@ import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from sim.mav import mavlink
+from sim.mav import GLOBAL_FRAMES, RELATIVE_FRAMES, mavlink
 
 __all__ = ["MissionItem", "MissionServer", "Plan"]
 
@@ -27,17 +27,28 @@ RETRY_S = 0.25
 TIMEOUT_S = 5.0
 MAX_ITEMS = 2000
 
-MISSION, FENCE, RALLY, ALL = 0, 1, 2, 255
+M = mavlink
+MISSION, FENCE, RALLY, ALL = (
+    M.MAV_MISSION_TYPE_MISSION,
+    M.MAV_MISSION_TYPE_FENCE,
+    M.MAV_MISSION_TYPE_RALLY,
+    M.MAV_MISSION_TYPE_ALL,
+)
 _TYPES = (MISSION, FENCE, RALLY)
 
-# Frames whose x/y are latitude/longitude. QGC sends MISSION_ITEM_INT with the non-INT
-# frames (0, 3, 10) but x/y already in degE7, and PX4 accepts that (reference, section 1).
-_GLOBAL_FRAMES = {0, 3, 5, 6, 10, 11}
-_RELATIVE_FRAMES = {3, 6, 10, 11}  # terrain frames: the simulated ground is flat at home
-_FRAME_MISSION = mavlink.MAV_FRAME_MISSION
+# Global frames (`sim.mav.GLOBAL_FRAMES`): QGC sends MISSION_ITEM_INT with the non-INT
+# frames (GLOBAL, GLOBAL_RELATIVE_ALT, GLOBAL_TERRAIN_ALT) but x/y already in degE7, and
+# PX4 accepts that, so both twins are global here.
+_FRAME_MISSION = M.MAV_FRAME_MISSION
 
-_FENCE_COMMANDS = {5000, 5001, 5002, 5003, 5004}
-_RALLY_COMMANDS = {5100}
+_FENCE_COMMANDS = {
+    M.MAV_CMD_NAV_FENCE_RETURN_POINT,
+    M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+    M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+    M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION,
+    M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
+}
+_RALLY_COMMANDS = {M.MAV_CMD_NAV_RALLY_POINT}
 
 
 @dataclass(frozen=True)
@@ -61,7 +72,7 @@ class MissionItem:
     @property
     def is_global(self) -> bool:
         """Whether x/y are a position."""
-        return self.frame in _GLOBAL_FRAMES
+        return self.frame in GLOBAL_FRAMES
 
     @property
     def lat_deg(self) -> float:
@@ -73,7 +84,7 @@ class MissionItem:
 
     def alt_rel_m(self, home_alt_amsl_m: float) -> float:
         """The item's altitude above home, m."""
-        return self.z if self.frame in _RELATIVE_FRAMES else self.z - home_alt_amsl_m
+        return self.z if self.frame in RELATIVE_FRAMES else self.z - home_alt_amsl_m
 
 
 @dataclass
@@ -99,7 +110,7 @@ class _Transfer:
 
 def _item_from_msg(msg: mavlink.MAVLink_message, mission_type: int) -> MissionItem:
     x, y = msg.x, msg.y
-    if msg.get_type() == "MISSION_ITEM" and msg.frame in _GLOBAL_FRAMES:
+    if msg.get_type() == "MISSION_ITEM" and msg.frame in GLOBAL_FRAMES:
         if not (math.isfinite(x) and math.isfinite(y)):
             x = y = 2**31 - 1  # out of range: refused by _validate
         else:
@@ -129,9 +140,9 @@ def _validate(item: MissionItem) -> int:
         return mavlink.MAV_MISSION_UNSUPPORTED
     if item.mission_type == MISSION and item.command in _FENCE_COMMANDS | _RALLY_COMMANDS:
         return mavlink.MAV_MISSION_UNSUPPORTED
-    if item.frame not in _GLOBAL_FRAMES and item.frame != _FRAME_MISSION:
+    if item.frame not in GLOBAL_FRAMES and item.frame != _FRAME_MISSION:
         return mavlink.MAV_MISSION_UNSUPPORTED_FRAME
-    if item.is_global and item.command != 20:  # RTL carries no position
+    if item.is_global and item.command != M.MAV_CMD_NAV_RETURN_TO_LAUNCH:  # no position
         if not (-90e7 <= item.x <= 90e7 and -180e7 <= item.y <= 180e7):
             return mavlink.MAV_MISSION_INVALID_PARAM5_X
         if not math.isfinite(item.z):

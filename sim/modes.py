@@ -12,6 +12,7 @@ import enum
 import math
 from typing import TYPE_CHECKING
 
+from sim.mav import mavlink
 from sim.physics import Setpoint
 
 if TYPE_CHECKING:
@@ -23,8 +24,13 @@ __all__ = ["MODES", "Mode", "custom_mode", "mode_from_px4"]
 PX4_MAIN_AUTO, PX4_MAIN_OFFBOARD = 4, 6
 PX4_SUB_TAKEOFF, PX4_SUB_LOITER, PX4_SUB_MISSION, PX4_SUB_RTL, PX4_SUB_LAND = 2, 3, 4, 5, 6
 
-CMD_WAYPOINT, CMD_LOITER_UNLIM, CMD_LOITER_TIME = 16, 17, 19
-CMD_RTL, CMD_LAND, CMD_TAKEOFF, CMD_CHANGE_SPEED = 20, 21, 22, 178
+CMD_WAYPOINT = mavlink.MAV_CMD_NAV_WAYPOINT
+CMD_LOITER_UNLIM = mavlink.MAV_CMD_NAV_LOITER_UNLIM
+CMD_LOITER_TIME = mavlink.MAV_CMD_NAV_LOITER_TIME
+CMD_RTL = mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH
+CMD_LAND = mavlink.MAV_CMD_NAV_LAND
+CMD_TAKEOFF = mavlink.MAV_CMD_NAV_TAKEOFF
+CMD_CHANGE_SPEED = mavlink.MAV_CMD_DO_CHANGE_SPEED
 
 
 class Mode(enum.Enum):

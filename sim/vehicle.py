@@ -18,7 +18,7 @@ from sim.commands import handle_command, handle_set_mode
 from sim.config import SimConfig
 from sim.failsafes import check_failsafes
 from sim.fence import Geofence
-from sim.mav import Codec, mavlink
+from sim.mav import RELATIVE_FRAMES, Codec, mavlink
 from sim.mission_server import FENCE, MISSION, MissionItem, MissionServer
 from sim.modes import CMD_TAKEOFF, MODES, FlightMode, Guided, Mode
 from sim.params import ParamTable, from_wire, to_wire
@@ -48,7 +48,6 @@ _MISSION_MESSAGES = frozenset(
 )
 _POSITION_IGNORED = 0b111  # SET_POSITION_TARGET type_mask bits: ignore lat, lon, alt
 _YAW_IGNORED = 1 << 10
-_RELATIVE_FRAMES = {3, 6, 10, 11}
 # ArduPilot's is_nav_cmd: ids up to MAV_CMD_NAV_LAST (95), and NAV_SET_YAW_SPEED.
 _AP_NAV_LAST, _AP_NAV_SET_YAW_SPEED = 95, 213
 # The modes ArduCopter lets one arm in (allows_arming) among those simulated.
@@ -449,7 +448,7 @@ class Vehicle:
             return  # velocity/acceleration-only setpoints are not simulated
         e, n = self.local_of(msg.lat_int * 1e-7, msg.lon_int * 1e-7)
         alt = (
-            msg.alt if msg.coordinate_frame in _RELATIVE_FRAMES else msg.alt - self.home_alt_amsl_m
+            msg.alt if msg.coordinate_frame in RELATIVE_FRAMES else msg.alt - self.home_alt_amsl_m
         )
         yaw = None if msg.type_mask & _YAW_IGNORED or not math.isfinite(msg.yaw) else float(msg.yaw)
         if not all(math.isfinite(x) for x in (e, n, alt)):

@@ -17,7 +17,7 @@ import time
 
 from uavcover.errors import LinkError
 from uavcover.link.connection import Link
-from uavcover.link.mav import encode_mode, mavlink, result_name
+from uavcover.link.mav import FORCE_ARM_MAGIC, encode_mode, mavlink, result_name
 
 M = mavlink
 _IN_PROGRESS_S = 3.0
@@ -98,16 +98,14 @@ def set_mode(link: Link, sysid: int, mode: str) -> None:
 
 def arm(link: Link, sysid: int, force: bool = False) -> None:
     """Arm (MAV_CMD_COMPONENT_ARM_DISARM 1)."""
-    command(
-        link, sysid, M.MAV_CMD_COMPONENT_ARM_DISARM, 1, 21196 if force else math.nan, name="arm"
-    )
+    magic = FORCE_ARM_MAGIC if force else math.nan
+    command(link, sysid, M.MAV_CMD_COMPONENT_ARM_DISARM, 1, magic, name="arm")
 
 
 def disarm(link: Link, sysid: int, force: bool = False) -> None:
     """Disarm (refused in the air unless forced)."""
-    command(
-        link, sysid, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 21196 if force else math.nan, name="disarm"
-    )
+    magic = FORCE_ARM_MAGIC if force else math.nan
+    command(link, sysid, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, magic, name="disarm")
 
 
 def takeoff(link: Link, sysid: int, alt_rel_m: float) -> None:

@@ -16,6 +16,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 __all__ = [
     "ARDUPILOT_MODES",
+    "FORCE_ARM_MAGIC",
     "PX4_MODES",
     "decode_mode",
     "encode_mode",
@@ -26,6 +27,10 @@ __all__ = [
 ]
 
 M = mavlink
+
+#: MAV_CMD_COMPONENT_ARM_DISARM param2 that forces arming or disarming (common.xml gives
+#: the value only in the param's description; pymavlink has no constant for it).
+FORCE_ARM_MAGIC = 21196
 
 # PX4 custom_mode = (sub_mode << 24) | (main_mode << 16) (px4_custom_mode.h).
 PX4_MODES: dict[str, tuple[int, int]] = {

@@ -23,23 +23,22 @@ from typing import Any
 
 import numpy as np
 import shapely
+from pymavlink.dialects.v20 import common as _mav
 from shapely.geometry import mapping
 from shapely.geometry.base import BaseGeometry
 
 from uavcover.mission.fence import Fence, mission_fence
 from uavcover.mission.items import (
-    MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    PLAIN_FRAME_OF,
     MissionItem,
     VehicleMission,
     waypoint_track,
 )
 from uavcover.mission.site import Site
 
-MAV_AUTOPILOT_PX4 = 12
-MAV_TYPE_QUADROTOR = 2
-_INT_TO_PLAIN = {MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: MAV_FRAME_GLOBAL_RELATIVE_ALT, 5: 0, 11: 10}
-_PLAIN_TO_INT = {v: k for k, v in _INT_TO_PLAIN.items()}
+MAV_AUTOPILOT_PX4 = _mav.MAV_AUTOPILOT_PX4
+MAV_TYPE_QUADROTOR = _mav.MAV_TYPE_QUADROTOR
+_PLAIN_TO_INT = {v: k for k, v in PLAIN_FRAME_OF.items()}
 
 
 def _rings(geom: BaseGeometry) -> list[list[list[float]]]:
@@ -76,13 +75,13 @@ def plan_document(
         fence = mission_fence(area, no_fly, points)
     items = []
     for it in mission.items:
-        positional = it.frame in _INT_TO_PLAIN
+        positional = it.frame in PLAIN_FRAME_OF
         lat = it.x / 1e7 if positional else 0.0
         lon = it.y / 1e7 if positional else 0.0
         item: dict[str, Any] = {
             "type": "SimpleItem",
             "command": it.command,
-            "frame": _INT_TO_PLAIN.get(it.frame, it.frame),
+            "frame": PLAIN_FRAME_OF.get(it.frame, it.frame),
             "params": [
                 _param(it.param1),
                 _param(it.param2),
@@ -162,7 +161,7 @@ def waypoints_text(mission: VehicleMission) -> str:
     home = (0, 1, 0, 16, 0.0, 0.0, 0.0, 0.0, mission.home[0], mission.home[1], 0.0, 1)
     rows = [home]
     for it in mission.items:
-        positional = it.frame in _INT_TO_PLAIN
+        positional = it.frame in PLAIN_FRAME_OF
         lat = it.x / 1e7 if positional else 0.0
         lon = it.y / 1e7 if positional else 0.0
         params = [0.0 if math.isnan(v) else v for v in (it.param1, it.param2, it.param3, it.param4)]
@@ -170,7 +169,7 @@ def waypoints_text(mission: VehicleMission) -> str:
             (
                 it.seq + 1,
                 0,
-                it.frame if not positional else _INT_TO_PLAIN[it.frame],
+                it.frame if not positional else PLAIN_FRAME_OF[it.frame],
                 it.command,
                 *params,
                 lat,

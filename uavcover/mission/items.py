@@ -13,23 +13,27 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from pymavlink.dialects.v20 import common as _mav
 
 from uavcover.geo import GridFrame
 
-MAV_FRAME_MISSION = 2
-MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
-MAV_FRAME_GLOBAL_RELATIVE_ALT_INT = 6
-MAV_CMD_NAV_WAYPOINT = 16
-MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
-MAV_CMD_NAV_TAKEOFF = 22
-MAV_CMD_DO_CHANGE_SPEED = 178
-SPEED_TYPE_GROUND = 1
+# The MAVLink numbers missions use, by their names in pymavlink's generated enums.
+MAV_FRAME_MISSION = _mav.MAV_FRAME_MISSION
+MAV_FRAME_GLOBAL_RELATIVE_ALT = _mav.MAV_FRAME_GLOBAL_RELATIVE_ALT
+MAV_FRAME_GLOBAL_RELATIVE_ALT_INT = _mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+MAV_CMD_NAV_WAYPOINT = _mav.MAV_CMD_NAV_WAYPOINT
+MAV_CMD_NAV_RETURN_TO_LAUNCH = _mav.MAV_CMD_NAV_RETURN_TO_LAUNCH
+MAV_CMD_NAV_TAKEOFF = _mav.MAV_CMD_NAV_TAKEOFF
+MAV_CMD_DO_CHANGE_SPEED = _mav.MAV_CMD_DO_CHANGE_SPEED
+SPEED_TYPE_GROUND = _mav.SPEED_TYPE_GROUNDSPEED
 
-COMMAND_NAMES = {
-    MAV_CMD_NAV_WAYPOINT: "NAV_WAYPOINT",
-    MAV_CMD_NAV_RETURN_TO_LAUNCH: "NAV_RETURN_TO_LAUNCH",
-    MAV_CMD_NAV_TAKEOFF: "NAV_TAKEOFF",
-    MAV_CMD_DO_CHANGE_SPEED: "DO_CHANGE_SPEED",
+#: A global frame's "_INT" twin -> the frame itself: the same frame, named once for
+#: MISSION_ITEM_INT (coordinates as degE7) and once for the float messages. Files (.plan,
+#: .waypoints) write the plain one; a vehicle that stores a compact form reports either.
+PLAIN_FRAME_OF = {
+    _mav.MAV_FRAME_GLOBAL_INT: _mav.MAV_FRAME_GLOBAL,
+    _mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: _mav.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    _mav.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: _mav.MAV_FRAME_GLOBAL_TERRAIN_ALT,
 }
 
 
