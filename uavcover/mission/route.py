@@ -8,36 +8,21 @@ NAV_RETURN_TO_LAUNCH.
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 
-_MOVES = ((-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1))
+from uavcover.planners.grid import UNREACHED, bfs_distance, path_to
 
 
 def free_path(free: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray | None:
-    """(T, 2) cells from start to goal over free (H, W) cells, fewest moves; None if cut off."""
-    h, w = free.shape
-    prev = np.full((h, w, 2), -1, dtype=np.int64)
-    seen = np.zeros((h, w), dtype=bool)
-    seen[start] = True
-    queue = deque([start])
-    while queue:
-        r, c = queue.popleft()
-        if (r, c) == goal:
-            break
-        for dr, dc in _MOVES:
-            nr, nc = r + dr, c + dc
-            if not (0 <= nr < h and 0 <= nc < w) or seen[nr, nc] or not free[nr, nc]:
-                continue
-            if dr and dc and not (free[r + dr, c] and free[r, c + dc]):
-                continue
-            seen[nr, nc] = True
-            prev[nr, nc] = (r, c)
-            queue.append((nr, nc))
-    if not seen[goal]:
+    """(T, 2) cells from start to goal over free (H, W) cells, fewest moves; None if cut off.
+
+    The planners' BFS (`planners.grid`), so a way home obeys the same move rule as a plan.
+    """
+    if start == goal:
+        return np.asarray([start], dtype=np.int64)
+    sources = np.zeros(free.shape, dtype=bool)
+    sources[start] = True
+    dist = bfs_distance(free[None], sources[None])[0]
+    if dist[goal] >= UNREACHED:
         return None
-    out = [goal]
-    while out[-1] != start:
-        out.append(tuple(int(v) for v in prev[out[-1]]))
-    return np.asarray(out[::-1], dtype=np.int64)
+    return np.asarray([start, *path_to(dist, free, goal)], dtype=np.int64)
