@@ -14,6 +14,11 @@ from sim.personality import AUTOPILOTS
 from sim.server import Simulator
 from sim.world import World
 
+#: The default sensor range of `fly --sim --world`, in the mission's cells: beyond the
+#: neighbour cells' 1.5-cell diagonal (2.12 cells), so a vehicle senses every cell it
+#: could move to next before it moves, with half a cell to spare.
+SENSE_CELLS = 2.5
+
 __all__ = [
     "FlightFaults",
     "config_from_options",
@@ -183,10 +188,29 @@ def flight_sim_config(
     turbulence: float = 0.0,
     signing_key: bytes | None = None,
     autopilot: str = "px4",
+    world: str | None = None,
+    obstacle_range_m: float | None = None,
+    cell_m: float | None = None,
 ) -> SimConfig:
     """The simulator `uavcover fly --sim` flies on: one vehicle per team member at the
-    mission's home, its wind, ephemeral ports (so runs side by side never collide)."""
+    mission's home, its wind, ephemeral ports (so runs side by side never collide).
+
+    world: a world file (`sim.world`; WorldError, a ValueError, if unusable) the vehicles
+    hit and sense; obstacle_range_m: their sensor's range, default `SENSE_CELLS` of the
+    mission's cells (`cell_m`), at least the neighbour cells' 1.5 cells diagonal.
+    """
+    extra: dict = {}
+    if obstacle_range_m is not None and world is None:
+        raise ValueError("--obstacle-range: the distance sensor comes with a world; add --world")
+    if world is not None:
+        extra["world"] = World.load(world)
+        if obstacle_range_m is None:
+            obstacle_range_m = max(50.0, SENSE_CELLS * cell_m) if cell_m else 50.0
+        if not (math.isfinite(obstacle_range_m) and 1.0 <= obstacle_range_m <= 600.0):
+            raise ValueError(f"--obstacle-range: {obstacle_range_m} m is not in 1..600")
+        extra["obstacle_range_m"] = obstacle_range_m
     return SimConfig(
+        **extra,
         vehicles=vehicles,
         home_lat_deg=home_lat_deg,
         home_lon_deg=home_lon_deg,

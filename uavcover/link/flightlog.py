@@ -6,6 +6,8 @@ Topics:
     /fly/<vehicle>/fix      foxglove.LocationFix   every reported position (altitude above home)
     /fly/coverage           foxglove.Grid          coverage from telemetry, every second
     /fly/stats              uavcover.CoverageStats planner "flight", step = flight seconds
+    /fly/obstacles          foxglove.GeoJSON       the obstacles the vehicles sensed: cells
+                                                   and echo points, whenever they change
     /log                    foxglove.Log           uploads, arming, modes, losses, re-plans
     /mavlink/raw            uavcover.MavlinkFrame  every MAVLink frame, both directions
 
@@ -94,6 +96,11 @@ class FlightLog:
         )
         t = time.time_ns()
         self._write("/mission/geojson", "foxglove.GeoJSON", {"geojson": json.dumps(fc)}, t)
+
+    def obstacles(self, fc: dict[str, Any]) -> None:
+        """The sensed obstacles (`Discovery.geojson`), drawn by Foxglove's Map panel."""
+        t = time.time_ns()
+        self._write("/fly/obstacles", "foxglove.GeoJSON", {"geojson": json.dumps(fc)}, t)
 
     def frame(self, link: str, direction: str, sysid: int, data: bytes, t_ns: int) -> None:
         """One raw MAVLink frame."""

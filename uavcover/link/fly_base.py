@@ -33,19 +33,26 @@ from uavcover.link import commands as cmd
 from uavcover.link import mission as mc
 from uavcover.link.connection import Link, connect
 from uavcover.link.coverage import CoverageTracker
+from uavcover.link.discovery import Discovery, cells_of
 from uavcover.link.envstate import flight_env
 from uavcover.link.flightlog import FlightLog
 from uavcover.link.mav import mavlink
 from uavcover.link.telemetry import VehicleState
+from uavcover.mission.fence import Fence, fence_items, mission_fence
+from uavcover.mission.items import build_items
 from uavcover.mission.load import Mission
 from uavcover.mission.outdir import require_empty_dir
 from uavcover.mission.plan import default_planner_factory, task_config
+from uavcover.mission.route import route_home
 from uavcover.mission.site import Site, build_site
 from uavcover.record import LogSink
 
 M = mavlink
 #: Seconds between two monitor ticks (ground clock).
 TICK_S = 0.02
+#: A vehicle whose last fix was this close to a sensed obstacle (metres) when it fell
+#: silent is reported as most likely lost to a collision.
+COLLISION_M = 4.0
 
 
 @dataclass(frozen=True)
@@ -69,6 +76,8 @@ class FlyOptions:
     timeouts: mc.Timeouts = field(default_factory=mc.Timeouts)
     signing_key: bytes | None = None
     max_replans: int = 6
+    sense_obstacles: bool = True
+    """Use the vehicles' OBSTACLE_DISTANCE (False: fly blind to it, as before sensing)."""
     sinks: tuple[LogSink, ...] = ()
     """Where the flight log also goes as it is written (`fly --live`: the WebSocket server);
     each must return at once, as it is called from the flight loop and the link threads."""
@@ -111,6 +120,10 @@ class FlightResult:
     distance_m: dict[str, float] = field(default_factory=dict)
     interrupted: bool = False
     end_reason: str = ""
+    lost: list[dict[str, Any]] = field(default_factory=list)
+    """Each vehicle lost: vehicle, flight seconds, why, metres from a sensed obstacle."""
+    obstacles: dict[str, Any] = field(default_factory=dict)
+    """What was sensed (`Discovery.outcome`)."""
 
     def outcome(self) -> dict[str, Any]:
         return {
@@ -125,6 +138,8 @@ class FlightResult:
             "distance_m": {k: round(v, 1) for k, v in self.distance_m.items()},
             "interrupted": self.interrupted,
             "end_reason": self.end_reason,
+            "lost": self.lost,
+            "obstacles": self.obstacles,
         }
 
 
@@ -169,6 +184,9 @@ class Flight:
         self.tracker = CoverageTracker(mission, self.site, env.needed_map()[0])
         self.links: list[Link] = []
         self.vehicles: list[FlightVehicle] = []
+        self.discovery = Discovery(self.site)
+        self.fence: Fence | None = None
+        self._obstacles_logged = (0, 0.0)  # (discovery version, ground time) last logged
 
     # -- set-up --------------------------------------------------------------------------
 
@@ -222,6 +240,32 @@ class Flight:
             )  # fmt: skip
             self.log.say(f"{v.vehicle_id}: system id {sysid} on {link.url}")
 
+    def _upload_fences(self) -> None:
+        """Before anything arms, in every mode: the mission's geofence to every vehicle,
+        verified by download (`mission.fence`: an inclusion polygon around the area, home,
+        the launch points and where each vehicle stands -- so every transit lies inside --
+        and the no-fly zones as exclusions). The autopilot then enforces it itself."""
+        points = [self.mission.home] + [t.launch for t in self.mission.team]
+        points += [(v.state.fix.lat_deg, v.state.fix.lon_deg) for v in self.vehicles if v.state.fix]
+        self.fence = mission_fence(
+            self.mission.area, self.mission.no_fly, points, margin_m=self.site.grid.cell_m
+        )
+        items = fence_items(self.fence)
+
+        def upload(v: FlightVehicle) -> None:
+            t0 = time.monotonic()
+            compact = mc.home_at_seq0(v.state.autopilot)  # ArduPilot stores a compact form
+            resent = mc.upload_fence_verified(
+                v.link, v.sysid, items, self.options.timeouts, compact
+            )
+            self.log.say(
+                f"{v.vehicle_id}: geofence uploaded and verified ({len(self.fence.inclusion)}"
+                f"-vertex inclusion, {len(self.fence.exclusions)} exclusion zone(s), "
+                f"{len(items)} items in {time.monotonic() - t0:.2f} s, {resent} resent)"
+            )
+
+        self._each(upload, self.vehicles)
+
     def _each(self, fn: Callable[[FlightVehicle], None], vehicles: list[FlightVehicle]) -> None:
         """Run fn for every vehicle at once; a failure marks that vehicle lost."""
         with concurrent.futures.ThreadPoolExecutor(max(1, len(vehicles))) as pool:
@@ -237,6 +281,7 @@ class Flight:
     def run(self) -> FlightResult:
         try:
             self._connect()
+            self._upload_fences()
             self.on_activation()
             self._monitor()
             self._land_all(wait=True)
@@ -270,6 +315,13 @@ class Flight:
         if self.on_tick is not None:
             self.on_tick(self._flight_s())
         for v in self.vehicles:
+            if not self.options.sense_obstacles:
+                v.state.take_scans()  # flying blind to the sensor: what it says is dropped
+            new = self.discovery.take(v.vehicle_id, v.state, self._flight_s())
+            if new:
+                self.log.say(
+                    f"{v.vehicle_id}: obstacle sensed in cell(s) {cells_of(new)}", "warning"
+                )
             fixes = v.state.take_track()
             if not fixes:
                 continue
@@ -314,6 +366,21 @@ class Flight:
     def _lose(self, v: FlightVehicle, why: str) -> None:
         if v.lost:
             return
+        age = v.state.heartbeat_age_s
+        if age > self.options.loss_timeout_s and not why.startswith("no heartbeat"):
+            why = f"no heartbeat for {age:.1f} s ({why})"  # what failed is a symptom of that
+        f = v.state.fix
+        near = math.inf if f is None else self.discovery.near_obstacle_m(f.lat_deg, f.lon_deg)
+        if near <= COLLISION_M and why.startswith("no heartbeat"):
+            why += f"; last fix {near:.1f} m from a sensed obstacle: most likely a collision"
+        self.result.lost.append(
+            {
+                "vehicle": v.vehicle_id,
+                "at_s": round(self._flight_s(), 1),
+                "why": why,
+                "near_obstacle_m": None if math.isinf(near) else round(near, 1),
+            }
+        )
         v.lost = why
         self.result.losses.append(f"{v.vehicle_id}: {why}")
         self.log.say(f"{v.vehicle_id} lost: {why}", "error")
@@ -329,6 +396,7 @@ class Flight:
             if now - last_stats >= 0.5:
                 self.log.stats(self.tracker, flight_s)
                 self.log.coverage(self.tracker)
+                self._log_obstacles()
                 if self.on_status:
                     self.on_status(self._rows(), self.tracker.fraction, flight_s)
                 last_stats = now
@@ -348,6 +416,14 @@ class Flight:
             time.sleep(TICK_S)
         self.log.stats(self.tracker, self._flight_s())
         self.log.coverage(self.tracker)
+
+    def _log_obstacles(self, force: bool = False) -> None:
+        """The sensed obstacles on /fly/obstacles when they changed (at most once a second)."""
+        version, at = self._obstacles_logged
+        now = time.monotonic()
+        if self.discovery.version != version and (force or now - at >= 1.0):
+            self.log.obstacles(self.discovery.geojson())
+            self._obstacles_logged = (self.discovery.version, now)
 
     def _rows(self) -> list[dict[str, Any]]:
         rows = []
@@ -376,6 +452,8 @@ class Flight:
         ]
 
         def go_home(v: FlightVehicle) -> None:
+            if wait and self._way_home(v):
+                return
             cmd.rtl(v.link, v.sysid)
             self.log.say(f"{v.vehicle_id}: RTL")
 
@@ -394,12 +472,42 @@ class Flight:
             time.sleep(TICK_S)
         self.log.say("every vehicle landed or lost")
 
+    def _way_home(self, v: FlightVehicle) -> bool:
+        """Where the straight RTL from `v` would cross a no-fly zone or a sensed obstacle:
+        upload and fly a mission home over free cells instead (its RTL item then lands
+        it). False where the straight return is clear (or `v` is off the grid)."""
+        known = self.discovery.known_site()
+        cell = self._cell_of(v)
+        if not (0 <= cell[0] < known.grid.rows and 0 <= cell[1] < known.grid.cols):
+            return False
+        launch = self.mission.team[v.index].launch
+        home_cell = tuple(int(c) for c in self.site.starts[v.index])
+        path = route_home(np.array([cell]), known, home_cell, launch)
+        if len(path) == 1:
+            return False
+        items, _ = build_items(
+            path, self.site.grid, launch, self.mission.altitude_m, self.mission.speed_m_s
+        )
+        autopilot = v.state.autopilot
+        wire = mc.for_autopilot(items, autopilot, (*launch, v.state.home_alt_amsl_m or 0.0))
+        skip = mc.home_at_seq0(autopilot)
+        mc.upload_verified(v.link, v.sysid, wire, self.options.timeouts, skip, compact=skip)
+        mc.set_current(v.link, v.sysid, mc.first_seq(autopilot), self.options.timeouts)
+        cmd.start_mission(v.link, v.sysid)
+        self.log.say(
+            f"{v.vehicle_id}: home over {len(path) - 1} free cells (the straight return "
+            "crosses a no-fly zone or a sensed obstacle)"
+        )
+        return True
+
     def _finish(self) -> None:
         r = self.result
         r.covered_fraction = self.tracker.fraction
         r.completed = self.tracker.complete
         r.flight_s = self._flight_s()
         r.distance_m = {v.vehicle_id: self.tracker.path_m.get(v.index, 0.0) for v in self.vehicles}
+        r.obstacles = self.discovery.outcome()
+        self._log_obstacles(force=True)
         self.log.say(
             f"flight ended ({r.end_reason}): coverage {r.covered_fraction:.3f}, "
             f"{len(r.losses)} lost, {r.replans} re-plans"

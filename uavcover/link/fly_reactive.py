@@ -8,6 +8,19 @@ and streams each vehicle its next cell centre as a position target. A vehicle ge
 next cell as soon as it is within `REACHED_CELLS` of its target (the others fly on),
 every vehicle after three cell-flight times without one. A lost vehicle is simply
 planned without from the next step.
+
+What the vehicles sense (`discovery`) is in the planner's knowledge at once: the env of
+each decision is built on the known site, whose blocked map holds every sensed cell, as
+the paper's agents add the obstacles they discover to their map. Targets and the
+fallback paths avoid sensed cells too.
+
+No progress: when the team's coverage has not risen for `NO_PROGRESS_CELLS` cell-flight
+times of decisions while cells are uncovered, each vehicle is sent along a shortest free
+path to its nearest useful cell instead of the planner's move, until coverage rises.
+
+A vehicle that landed (the battery failsafe, a reserve return) is sent up again if it
+has `RELAUNCH_MIN_PCT` of its battery left; when every vehicle is down and none can go
+up again, the flight ends at once and says so.
 """
 
 from __future__ import annotations
@@ -21,14 +34,18 @@ import numpy as np
 from scipy import ndimage
 
 from uavcover.env.actions import DELTAS
-from uavcover.errors import MissionError
+from uavcover.errors import LinkError, MissionError
 from uavcover.link import commands as cmd
 from uavcover.link.envstate import flight_env, free_cells
 from uavcover.link.fly_base import TICK_S, Flight, FlightVehicle
+from uavcover.link.fly_static import RELAUNCH_MIN_PCT
 
 _ACTION_OF = {(int(d[0]), int(d[1])): a for a, d in enumerate(DELTAS)}
 #: A reactive vehicle is at its target cell within this many cells of the centre.
 REACHED_CELLS = 0.4
+#: Coverage that has not risen for this many cell-flight times (cell / speed) of flight is
+#: no progress: the fallback takes over until it rises.
+NO_PROGRESS_CELLS = 8.0
 
 
 class ReactiveFlight(Flight):
@@ -37,6 +54,9 @@ class ReactiveFlight(Flight):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self._decide_at = 0.0
+        self._progress = (0, 0.0)  # (covered cells, flight s) when coverage last rose
+        self._fallback = False
+        self._climbing: set[int] = set()  # sysids sent up again, not yet at altitude
         # Decisions before any vehicle flies (the whole team, and a team of one as after
         # losses): compiled code (numba) is built now, not in the air, where a pause of
         # seconds is a vehicle that stops progressing.
@@ -62,9 +82,76 @@ class ReactiveFlight(Flight):
         self._start_reactive()
 
     def on_active(self, alive: list[FlightVehicle], newly_lost: list[FlightVehicle]) -> str | None:
-        self._reactive_step(alive)
+        down = [v for v in alive if v.done and v.state.on_ground and not v.state.armed]
+        for v in down:
+            pct = v.state.battery_pct
+            if math.isnan(pct) or pct >= RELAUNCH_MIN_PCT:
+                self._relaunch(v)
+        self._climbed()
+        flying = [v for v in alive if not v.done and v.sysid not in self._climbing]
+        if not flying and not self._climbing:
+            left = int(self.tracker.uncovered().sum())
+            why = ", ".join(f"{v.vehicle_id} {v.state.battery_pct:.0f} %" for v in alive)
+            return f"every vehicle is down with {left} cells uncovered (battery: {why})"
+        self._watch_progress()
+        if flying:
+            self._reactive_step(flying)
         self._stream_targets()
         return None
+
+    def _relaunch(self, v: FlightVehicle) -> None:
+        """Send a landed vehicle with battery to spare up again (arm, take off); it joins
+        the decisions in offboard once at altitude (`_climbed`)."""
+        try:
+            cmd.arm_for_flight(v.link, v.sysid)
+            cmd.takeoff(v.link, v.sysid, self.mission.altitude_m)
+            cmd.change_speed(v.link, v.sysid, self.mission.speed_m_s)
+        except LinkError as err:
+            self.log.say(f"{v.vehicle_id}: cannot be sent up again: {err}", "warning")
+            v.done = True
+            return
+        v.done, v.target, v.heading = False, None, (0, 0)
+        self._climbing.add(v.sysid)
+        if v.state.fix is not None:  # waiting on the ground was no stall
+            v.last_move_ms, v.last_move_pos = v.state.fix.boot_ms, None
+        self.log.say(f"{v.vehicle_id}: sent up again ({v.state.battery_pct:.0f} % battery)")
+
+    def _climbed(self) -> None:
+        """Vehicles sent up again that reached the mission altitude: into offboard."""
+        for v in self.vehicles:
+            if v.sysid not in self._climbing or v.lost:
+                self._climbing.discard(v.sysid)
+                continue
+            f = v.state.fix
+            if f is None or f.alt_rel_m < self.mission.altitude_m - 1.0:
+                continue
+            v.target = self._cell_of(v)
+            self._stream_targets()
+            try:
+                cmd.set_mode(v.link, v.sysid, "OFFBOARD")
+            except LinkError as err:
+                self._lose(v, str(err))
+            self._climbing.discard(v.sysid)
+            self.log.say(f"{v.vehicle_id}: mode OFFBOARD again")
+
+    def _watch_progress(self) -> None:
+        """No progress: coverage flat for NO_PROGRESS_CELLS cell-flight times (see module)."""
+        covered, flight_s = self.tracker.covered_cells, self._flight_s()
+        if covered > self._progress[0]:
+            self._progress = (covered, flight_s)
+            if self._fallback:
+                self._fallback = False
+                self.log.say(f"coverage rising again: decisions by {self.planner_name}")
+            return
+        window = NO_PROGRESS_CELLS * self.site.grid.cell_m / self.mission.speed_m_s
+        if not self._fallback and flight_s - self._progress[1] > window:
+            self._fallback = True
+            self.log.say(
+                f"no progress for {flight_s - self._progress[1]:.0f} s (coverage "
+                f"{self.tracker.fraction:.3f}): each vehicle takes a shortest free path to "
+                "its nearest uncovered cells",
+                "warning",
+            )
 
     def expects_progress(self, v: FlightVehicle) -> bool:
         # a vehicle holding at its target waits for its next decision, which is no stall
@@ -132,8 +219,9 @@ class ReactiveFlight(Flight):
             self._cell_of(v) if v.sysid in ready_ids or v.target is None else v.target
             for v in alive
         ]
+        known = self.discovery.known_site()
         env = flight_env(
-            self.config, self.site, [self.site.sensors[v.index] for v in alive], cells,
+            self.config, known, [self.site.sensors[v.index] for v in alive], cells,
             self.tracker.covered, self.mission.max_steps,
             [_ACTION_OF.get(v.heading, 0) for v in alive],
         )  # fmt: skip
@@ -141,7 +229,7 @@ class ReactiveFlight(Flight):
             return
         self._planner.reset(env)
         actions = np.asarray(self._planner(env))[0]
-        free = free_cells(self.site)
+        free = free_cells(known)
         pos = env.pos[0]
         taken = {
             (int(p[0]), int(p[1]))
@@ -155,7 +243,7 @@ class ReactiveFlight(Flight):
                 continue
             nxt = (here[0] + int(DELTAS[a][0]), here[1] + int(DELTAS[a][1]))
             inside = 0 <= nxt[0] < free.shape[0] and 0 <= nxt[1] < free.shape[1]
-            if nxt in taken or not inside or not free[nxt] or nxt == here:
+            if self._fallback or nxt in taken or not inside or not free[nxt] or nxt == here:
                 # stay, or a refused move, while cells are uncovered: head for the nearest
                 nxt = self._toward_uncovered(v, here, taken)
             taken.add(nxt)
@@ -168,12 +256,13 @@ class ReactiveFlight(Flight):
         """The first move of a shortest free path to a cell from which this vehicle's
         footprint sees an uncovered cell (here, if none is reachable or here is one)."""
         k = self.site.sensors[v.index]
-        useful = ndimage.binary_dilation(
-            self.tracker.uncovered(), structure=np.ones((k, k), bool)
-        ) & free_cells(self.site)
+        free = free_cells(self.discovery.known_site())
+        useful = (
+            ndimage.binary_dilation(self.tracker.uncovered(), structure=np.ones((k, k), bool))
+            & free
+        )
         if useful[here]:
             return here
-        free = free_cells(self.site)
         h, w = free.shape
         prev: dict[tuple[int, int], tuple[int, int]] = {here: here}
         queue = deque([here])
@@ -198,10 +287,10 @@ class ReactiveFlight(Flight):
         it moves, of the cell beyond it in the same direction (when that cell is free), so
         that it does not brake before every cell; the next decision comes before it."""
         alt = self.mission.altitude_m
-        free = free_cells(self.site)
+        free = free_cells(self.discovery.known_site())
         h, w = free.shape
         for v in self.vehicles:
-            if v.lost or v.target is None:
+            if v.lost or v.done or v.target is None:
                 continue
             aim = v.target
             beyond = (aim[0] + v.heading[0], aim[1] + v.heading[1])

@@ -10,11 +10,23 @@ AUTO + MISSION_START.
 
 While active: when a vehicle is lost, or every mission is flown with cells uncovered,
 every uncovered cell is re-planned among the remaining vehicles (up to `max_replans`
-times), safety-checked like a plan, and uploaded.
+times), safety-checked like a plan, and uploaded. A vehicle on the ground is part of a
+re-plan (it is armed and sent up again) if it has `RELAUNCH_MIN_PCT` of its battery left.
+
+Sensed obstacles (`discovery`): whenever the vehicles sense something new, every vehicle
+whose remaining route (the legs still to fly and the return home) enters a sensed cell is
+told to hold, and a re-plan (up to `max_discovery_replans` of them) routes the team around
+what is now known: the env's blocked map holds the sensed cells, and the safety check
+refuses a leg through a sensed surface as it refuses one through a no-fly zone.
+
+Every re-plan's path ends with a way home over free cells where the straight return
+would cross a no-fly zone or a sensed obstacle (`route.route_home`), as the first plan's
+do: the return from where a re-plan leaves a vehicle is not the first plan's return.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -26,13 +38,25 @@ from uavcover.link import commands as cmd
 from uavcover.link import mission as mc
 from uavcover.link.envstate import flight_env
 from uavcover.link.fly_base import Flight, FlightVehicle
-from uavcover.mission.items import VehicleMission, build_items
+from uavcover.mission.items import MAV_CMD_NAV_WAYPOINT, VehicleMission, build_items
 from uavcover.mission.plan import plan_mission
+from uavcover.mission.route import route_home
 from uavcover.mission.safety import check_missions
+
+#: Battery (percent) a landed vehicle needs to be sent up again by a re-plan.
+RELAUNCH_MIN_PCT = 40.0
+#: Re-plans for sensed obstacles, besides `FlyOptions.max_replans` for losses and leftovers.
+MAX_DISCOVERY_REPLANS = 30
 
 
 class StaticFlight(Flight):
     """The static mode: missions uploaded whole, re-planned on a loss. See the module."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._discovery_seen = 0  # the discovery version the routes were last checked at
+        self._discovery_replans = 0
+        self._other_replans = 0  # for losses and leftovers, against FlyOptions.max_replans
 
     def _choose_planner(self) -> tuple[str, Any]:
         return self.options.planner or self.mission.planners[0], None
@@ -41,14 +65,58 @@ class StaticFlight(Flight):
         self._start_static()
 
     def on_active(self, alive: list[FlightVehicle], newly_lost: list[FlightVehicle]) -> str | None:
+        if self.discovery.version != self._discovery_seen:
+            self._discovery_seen = self.discovery.version
+            blocked = [v for v in alive if not v.done and self._route_crosses(v)]
+            if blocked and self._discovery_replans < MAX_DISCOVERY_REPLANS:
+                self._discovery_replans += 1
+                self._each(self._hold, blocked)
+                ids = ", ".join(v.vehicle_id for v in blocked)
+                self._replan(alive, f"sensed obstacle on the route of {ids}")
+                return None
+        team = self._able(alive)
+        if not team:
+            left = int(self.tracker.uncovered().sum())
+            why = ", ".join(f"{v.vehicle_id} {v.state.battery_pct:.0f} %" for v in alive)
+            return f"every vehicle is down with {left} cells uncovered (battery: {why})"
         all_done = all(v.done for v in alive)
         if newly_lost or all_done:
-            if self.result.replans >= self.options.max_replans:
+            if self._other_replans >= self.options.max_replans:
                 if all_done:
                     return "missions flown, re-plan limit reached"
             else:
-                self._replan(alive, "vehicle lost" if newly_lost else "missions flown")
+                self._other_replans += 1
+                self._replan(team, "vehicle lost" if newly_lost else "missions flown")
         return None
+
+    def _able(self, alive: list[FlightVehicle]) -> list[FlightVehicle]:
+        """The vehicles a re-plan may use: those in the air, and those on the ground with
+        battery to spare (`RELAUNCH_MIN_PCT`) to be sent up again."""
+        out = []
+        for v in alive:
+            pct = v.state.battery_pct
+            if not (v.done and v.state.on_ground) or math.isnan(pct) or pct >= RELAUNCH_MIN_PCT:
+                out.append(v)
+        return out
+
+    def _route_crosses(self, v: FlightVehicle) -> bool:
+        """Whether what `v` has still to fly -- from where it is through its remaining
+        waypoints and home -- enters a sensed cell."""
+        f = v.state.fix
+        if f is None or not v.items:
+            return False
+        # MISSION_CURRENT's seq counts ArduPilot's home at seq 0; our items do not
+        seq = v.state.mission_seq - mc.first_seq(v.state.autopilot)
+        wps = [it for it in v.items if it.command == MAV_CMD_NAV_WAYPOINT and it.seq >= seq]
+        launch = self.mission.team[v.index].launch
+        lat = [f.lat_deg] + [w.lat_deg for w in wps] + [launch[0]]
+        lon = [f.lon_deg] + [w.lon_deg for w in wps] + [launch[1]]
+        rc = np.array([self.tracker.position(a, b) for a, b in zip(lat, lon, strict=True)])
+        return self.discovery.crosses(rc)
+
+    def _hold(self, v: FlightVehicle) -> None:
+        cmd.set_mode(v.link, v.sysid, "HOLD")
+        self.log.say(f"{v.vehicle_id}: hold (its route crosses a sensed obstacle)", "warning")
 
     def _start_static(self) -> None:
         self.log.say(f"planning with {self.planner_name}")
@@ -95,10 +163,13 @@ class StaticFlight(Flight):
             + ", ".join(v.vehicle_id for v in alive),
             "warning",
         )
+        known = self.discovery.known_site()
         used, episodes = self._replan_paths(alive)
         missions = []
         for v, path in zip(alive, episodes.paths(0), strict=True):
             launch = self.mission.team[v.index].launch
+            home_cell = tuple(int(c) for c in self.site.starts[v.index])
+            path = route_home(path, known, home_cell, launch)
             items, cells = build_items(
                 path, self.site.grid, launch, self.mission.altitude_m, self.mission.speed_m_s
             )
@@ -109,7 +180,7 @@ class StaticFlight(Flight):
         name = f"{used}-replan-{self.result.replans}"
         try:  # a re-plan meets the same safety check as the plan before it is uploaded
             check_missions(
-                name, missions, self.site, episodes.trail[0], episodes.trail_active[0],
+                name, missions, known, episodes.trail[0], episodes.trail_active[0],
                 self.mission.min_altitude_m, self.mission.max_altitude_m, self.mission.max_items,
             )  # fmt: skip
         except MissionError as err:
@@ -131,7 +202,8 @@ class StaticFlight(Flight):
         best = None
         for name in dict.fromkeys(names):
             env = flight_env(
-                self.config, self.site, [self.site.sensors[v.index] for v in alive],
+                self.config, self.discovery.known_site(),
+                [self.site.sensors[v.index] for v in alive],
                 [self._cell_of(v) for v in alive], self.tracker.covered, self.mission.max_steps,
             )  # fmt: skip
             planner = self._make(name)

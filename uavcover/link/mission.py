@@ -34,6 +34,8 @@ from uavcover.mission.items import MissionItem
 
 M = mavlink
 MISSION = 0
+FENCE = 1  # MAV_MISSION_TYPE_FENCE
+RALLY = 2  # MAV_MISSION_TYPE_RALLY
 
 
 def home_at_seq0(autopilot: int) -> bool:
@@ -365,13 +367,16 @@ def verify(
     timeouts: Timeouts = Timeouts(),
     skip_home: bool = False,
     compact: bool = False,
+    mission_type: int = MISSION,
 ) -> None:
-    """Download the mission back and compare it item by item; MissionTransferError if not equal.
+    """Download the plan back and compare it item by item; MissionTransferError if not equal.
 
     skip_home: seq 0 is home and not compared (ArduPilot; see `for_autopilot`); compact:
-    the vehicle stores a compact form (ArduPilot; see `differences`).
+    the vehicle stores a compact form (ArduPilot; see `differences`); mission_type:
+    MAV_MISSION_TYPE_MISSION, _FENCE or _RALLY.
     """
-    diffs = differences(items, download(link, sysid, MISSION, timeouts), skip_home, compact)
+    stored = download(link, sysid, mission_type, timeouts)
+    diffs = differences(items, stored, skip_home, compact)
     if diffs:
         raise MissionTransferError(sysid, "verify", "MISMATCH", None, "; ".join(diffs[:3]))
 
@@ -383,12 +388,26 @@ def upload_verified(
     timeouts: Timeouts = Timeouts(),
     skip_home: bool = False,
     compact: bool = False,
+    mission_type: int = MISSION,
 ) -> int:
-    """Upload, then verify (skip_home: not seq 0; compact: see `differences`); the
-    retransmissions it took."""
-    resent = upload(link, sysid, items, MISSION, timeouts)
-    verify(link, sysid, items, timeouts, skip_home, compact)
+    """Upload, then verify (skip_home: not seq 0; compact: see `differences`) a plan of
+    `mission_type`; the retransmissions it took."""
+    resent = upload(link, sysid, items, mission_type, timeouts)
+    verify(link, sysid, items, timeouts, skip_home, compact, mission_type)
     return resent
+
+
+def upload_fence_verified(
+    link: Link,
+    sysid: int,
+    items: Sequence[MissionItem],
+    timeouts: Timeouts = Timeouts(),
+    compact: bool = False,
+) -> int:
+    """Upload a geofence (MAV_MISSION_TYPE_FENCE: `mission.fence.fence_items`) and verify it
+    by downloading it back; the retransmissions it took. The autopilot enforces it from
+    then on (PX4: GF_ACTION; ArduPilot: FENCE_ACTION once FENCE_ENABLE is set)."""
+    return upload_verified(link, sysid, items, timeouts, False, compact, FENCE)
 
 
 def clear(
