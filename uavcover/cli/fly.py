@@ -14,7 +14,11 @@ from uavcover.cli.common import default_out_dir, fail, signing_key
 from uavcover.errors import InputError
 
 if TYPE_CHECKING:
+    import contextlib
+    from pathlib import Path
+
     from uavcover.link.fly import FlightResult
+    from uavcover.record.live import LiveServer
 
 
 def _kill_faults(texts: list[str], team_ids: list[str]) -> dict[int, float]:
@@ -84,6 +88,28 @@ def fly(
     policy: Annotated[
         str | None, typer.Option(help="Checkpoint for a learned planner (overrides the file's).")
     ] = None,
+    live: Annotated[
+        str | None,
+        typer.Option(
+            metavar="[HOST:]PORT",
+            help="Serve the flight live to Foxglove over WebSocket, e.g. 8765 (host 127.0.0.1).",
+        ),
+    ] = None,
+    world: Annotated[
+        str | None,
+        typer.Option(
+            metavar="WORLD.geojson",
+            help="--sim: obstacles the planner does not know, which the vehicles hit and sense.",
+        ),
+    ] = None,
+    obstacle_range: Annotated[
+        float | None,
+        typer.Option(metavar="M", help="--world: the distance sensor's range (2.5 cells)."),
+    ] = None,
+    ignore_obstacles: Annotated[
+        bool,
+        typer.Option(help="Fly blind to the vehicles' OBSTACLE_DISTANCE (to compare)."),
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Upload and fly the mission over MAVLink (or on the simulator), react, record to MCAP."""
@@ -95,9 +121,13 @@ def fly(
     from uavcover.link.fly import FlyOptions, fly
     from uavcover.mission import load_mission
     from uavcover.mission.outdir import require_empty_dir
+    from uavcover.record.live import parse_address
 
+    if (world is not None or obstacle_range is not None) and not sim:
+        fail("--world: the world is the simulator's (the ground never reads it); add --sim")
     _check_flags(mode, sim, connect, kill, sim_autopilot, speedup, time_limit, loss_timeout)
     try:
+        address = None if live is None else parse_address(live)
         mission = load_mission(mission_file)
         if policy is not None:
             mission = dataclasses.replace(mission, policy=policy)
@@ -114,6 +144,7 @@ def fly(
         loss_timeout_s=loss_timeout,
         signing_key=key,
         land_timeout_s=max(60.0, 3600.0 / speedup) if sim else 600.0,
+        sense_obstacles=not ignore_obstacles,
     )
     meta = {
         "sim": str(sim),
@@ -128,14 +159,20 @@ def fly(
             from sim import Simulator
             from sim.launch import FlightFaults, flight_sim_config
 
-            config = flight_sim_config(
-                len(mission.team), mission.home[0], mission.home[1], speedup,
-                mission.wind_speed_m_s, mission.wind_from_deg, mission.turbulence,
-                signing_key=key, autopilot=sim_autopilot,
-            )  # fmt: skip
+            try:  # a bad world file is one line and exit 2, before anything is written
+                config = flight_sim_config(
+                    len(mission.team), mission.home[0], mission.home[1], speedup,
+                    mission.wind_speed_m_s, mission.wind_from_deg, mission.turbulence,
+                    signing_key=key, autopilot=sim_autopilot, world=world,
+                    obstacle_range_m=obstacle_range, cell_m=mission.cell_size_m,
+                )  # fmt: skip
+            except ValueError as err:
+                fail(str(err))
             simulator = stack.enter_context(Simulator(config))
             urls = [e.url for e in simulator.endpoints]
             on_tick = FlightFaults(simulator, faults)
+        if address is not None:
+            options = dataclasses.replace(options, sinks=(_serve(stack, address, out_dir),))
 
         display = None
         if not as_json and sys.stdout.isatty():
@@ -157,6 +194,22 @@ def fly(
         _print_outcome(mission.name, result)
     if result.interrupted:
         raise typer.Exit(code=130)
+
+
+def _serve(stack: contextlib.ExitStack, address: tuple[str, int], out_dir: Path) -> LiveServer:
+    """Start the live server (closed with the stack) and say where to point Foxglove."""
+    from uavcover.record.live import LiveServer
+
+    try:
+        server = stack.enter_context(LiveServer(*address))
+    except InputError as err:
+        fail(str(err))
+    typer.echo(
+        f"live: {server.url} (Foxglove: Open connection > Foxglove WebSocket; "
+        f"layout: {out_dir / 'layout.json'})",
+        err=True,
+    )
+    return server
 
 
 def _check_flags(
@@ -197,6 +250,10 @@ def _print_outcome(name: str, result: FlightResult) -> None:
         f"coverage {o['covered_fraction']:.3f}, {done}; flight {o['flight_s']:.1f} s; "
         f"{len(o['losses'])} lost, {o['replans']} re-plans"
     )
-    for loss in o["losses"]:
-        typer.echo(f"  lost {loss}")
+    for loss in o["lost"]:
+        typer.echo(f"  lost {loss['vehicle']} at {loss['at_s']} s: {loss['why']}")
+    obs = o["obstacles"]
+    if obs.get("scans"):
+        first = "" if obs["first_s"] is None else f", the first at {obs['first_s']} s"
+        typer.echo(f"  obstacles: {obs['cells']} cells sensed{first}")
     typer.echo(f"log: {result.log_path}")

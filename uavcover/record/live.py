@@ -265,7 +265,9 @@ class ReplayResult:
 
 
 @dataclass(frozen=True)
-class _LoggedChannel:
+class LoggedChannel:
+    """One channel of a recorded log, as recorded."""
+
     topic: str
     message_encoding: str
     schema_name: str
@@ -273,21 +275,31 @@ class _LoggedChannel:
     schema_data: bytes
 
 
-_Messages = Callable[[], Iterator[tuple[str, bytes, int]]]
+@dataclass(frozen=True)
+class RecordedLog:
+    """A log opened for replay: its channels, its messages in log-time order, its span."""
+
+    path: Path
+    channels: list[LoggedChannel]
+    messages: Callable[[], Iterator[tuple[str, bytes, int]]]
+    """A fresh iterator over (topic, data, log_time) on each call."""
+    span_s: float
 
 
-def _scan(path: Path) -> tuple[list[_LoggedChannel], _Messages, float]:
-    """The log's channels, an iterator factory over (topic, data, log_time) in log-time
-    order, and the log's span in seconds. A finished log is read through its index (chunk
-    by chunk); a crashed one (no summary) is scanned once, as `inspect` recovers it, and
-    sorted in memory."""
+def open_log(path: str | Path) -> RecordedLog:
+    """Open an MCAP log for replay (LogError if it cannot be read or has no channels).
+
+    A finished log is read through its index (chunk by chunk); a crashed one (no
+    summary) is scanned once, as `inspect` recovers it, and sorted in memory.
+    """
+    path = Path(path)
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
 
-    def described(ch: Any, schema: Any) -> _LoggedChannel:
-        return _LoggedChannel(
+    def described(ch: Any, schema: Any) -> LoggedChannel:
+        return LoggedChannel(
             ch.topic,
             ch.message_encoding,
             schema.name if schema else "",
@@ -317,10 +329,10 @@ def _scan(path: Path) -> tuple[list[_LoggedChannel], _Messages, float]:
 
         stats = summary.statistics
         span = (stats.message_end_time - stats.message_start_time) / 1e9 if stats else 0.0
-        return list(channels.values()), indexed, span
+        return RecordedLog(path, list(channels.values()), indexed, span)
     schemas: dict[int, Any] = {}
     raw: dict[int, Any] = {}
-    found: dict[int, _LoggedChannel] = {}
+    found: dict[int, LoggedChannel] = {}
     messages: list[tuple[int, int, bytes]] = []
     with open(path, "rb") as g:
         try:
@@ -344,36 +356,38 @@ def _scan(path: Path) -> tuple[list[_LoggedChannel], _Messages, float]:
             yield found[cid].topic, data, t
 
     span = (messages[-1][0] - messages[0][0]) / 1e9 if messages else 0.0
-    return list(found.values()), scanned, span
+    return RecordedLog(path, list(found.values()), scanned, span)
 
 
 def replay(
-    path: str | Path,
+    log: str | Path | RecordedLog,
     server: LiveServer,
     *,
     speed: float = 1.0,
     loop: bool = False,
-    wait_s: float | None = None,
+    wait_s: float | None = 0.0,
     stop: threading.Event | None = None,
     on_progress: Callable[[float, float], None] | None = None,
 ) -> ReplayResult:
-    """Serve the log at path on server, paced by its log times divided by speed.
+    """Serve the log (a path, or one `open_log` opened) on server, paced by its log times
+    divided by speed.
 
-    Every channel is advertised first. With wait_s set, playback starts once a client has
-    subscribed (plus a second, for the rest of its subscriptions to arrive), or after
-    wait_s seconds; None starts at once. With loop, it starts over (clients are told to
-    reset) until stop is set. on_progress(log_s, span_s) about twice a second.
+    Every channel is advertised first. Playback starts once a client has subscribed
+    (plus a second, for the rest of its subscriptions to arrive), or after wait_s
+    seconds: None waits for a client however long, 0 plays at once (a client that
+    connects later sees the rest). With loop, it starts over (clients are told to reset)
+    until stop is set. on_progress(log_s, span_s) about twice a second.
     """
     if not speed > 0:
         raise InputError(f"--speed {speed}: must be greater than 0")
-    path = Path(path)
-    channels, messages, span = _scan(path)
+    recorded = log if isinstance(log, RecordedLog) else open_log(log)
+    channels, messages, span = recorded.channels, recorded.messages, recorded.span_s
     for ch in channels:
         server.add_raw_channel(
             ch.topic, ch.message_encoding, ch.schema_name, ch.schema_encoding, ch.schema_data
         )
     stop = stop or threading.Event()
-    if wait_s is not None and server.wait_for_subscriber(wait_s):
+    if (wait_s is None or wait_s > 0) and server.wait_for_subscriber(wait_s):
         stop.wait(1.0)
     result = ReplayResult(per_topic={ch.topic: 0 for ch in channels})
     wall0 = time.monotonic()
