@@ -43,9 +43,7 @@ def _leaves(node: object) -> list[str]:
 
 def _check_format(layout: dict) -> None:
     """The keys of the layout Foxglove exports and imports, every panel placed once."""
-    assert {"configById", "layout", "globalVariables", "userNodes", "playbackConfig"} <= set(
-        layout
-    )
+    assert {"configById", "layout", "globalVariables", "userNodes", "playbackConfig"} <= set(layout)
     leaves = _leaves(layout["layout"])
     assert sorted(leaves) == sorted(layout["configById"])
     assert {leaf.split("!")[0] for leaf in leaves} == {"map", "3D", "Plot", "RosOut"}

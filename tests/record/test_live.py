@@ -91,6 +91,11 @@ class Client:
                 except (TimeoutError, websockets.ConnectionClosed):
                     return
 
+    async def _subscribe(self, ws: Any, ids: list[int]) -> None:
+        if ids:
+            subs = [{"id": i, "channelId": i} for i in ids]
+            await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+
     async def _handle(self, ws: Any, frame: str | bytes) -> None:
         if isinstance(frame, str):
             msg = json.loads(frame)
@@ -98,9 +103,12 @@ class Client:
                 self.advertised.update({c["id"]: c["topic"] for c in msg["channels"]})
                 new = [c for c in msg["channels"] if not self.skip(c["topic"])]
                 self.channels.update({c["id"]: c for c in new})
-                subs = [{"id": c["id"], "channelId": c["id"]} for c in new]
-                if subs:
-                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+                await self._subscribe(ws, [c["id"] for c in new])
+            elif msg["op"] == "status" and msg["message"].startswith("Unknown channel ID: "):
+                # foxglove-sdk 0.30.3 can refuse a subscription sent back right after the
+                # channel's advertise (loopback is that fast): ask again, as a client would
+                await asyncio.sleep(0.02)
+                await self._subscribe(ws, [int(msg["message"].rsplit(" ", 1)[1])])
         elif frame[0] == MESSAGE_DATA:
             sub = int.from_bytes(frame[1:5], "little")
             t = int.from_bytes(frame[5:13], "little")
@@ -141,22 +149,28 @@ async def _stall(port: int, subscribe_to: Callable[[], list[int]], stop: threadi
         return n
 
 
-def _flight(out: Path, live: LiveServer | None, timing: dict[str, list[float]]) -> Any:
-    """A reactive frontier flight of tiny.yaml on the simulator at 20x; timing gets the
-    wall time of every decision (the mode's tick when it gave a vehicle a new target:
-    env, planner, targets sent) and every monitor tick's start."""
+def _flight(
+    out: Path,
+    live: LiveServer | None,
+    timing: dict[str, list[float]],
+    mission_file: Path = TINY,
+    planner: str = "frontier",
+) -> Any:
+    """A reactive flight on the simulator at 20x; timing gets the wall time of every
+    decision (the mode's tick when it gave a vehicle a new target: env, planner, targets
+    sent) and every monitor tick's start."""
     from sim import Simulator
     from sim.launch import flight_sim_config
     from uavcover.link.fly import FlyOptions, ReactiveFlight, make_flight
     from uavcover.mission import load_mission
 
-    mission = load_mission(TINY)
+    mission = load_mission(mission_file)
     config = flight_sim_config(
         len(mission.team), mission.home[0], mission.home[1], 20.0,
         mission.wind_speed_m_s, mission.wind_from_deg, mission.turbulence,
     )  # fmt: skip
     options = FlyOptions(
-        mode="reactive", planner="frontier", land_timeout_s=60.0,
+        mode="reactive", planner=planner, land_timeout_s=60.0,
         sinks=(live,) if live is not None else (),
     )  # fmt: skip
     original = ReactiveFlight.on_active
@@ -191,12 +205,10 @@ def _stats(timing: dict[str, list[float]]) -> dict[str, float]:
     }
 
 
-@pytest.fixture(scope="module")
-def flights(tmp_path_factory) -> dict[str, Any]:
+def _flights(base: Path, mission_file: Path = TINY, planner: str = "frontier") -> dict[str, Any]:
     """The same flight without live view, then served to a reading and a stalled client."""
-    base = tmp_path_factory.mktemp("live")
     timing_off: dict[str, list[float]] = defaultdict(list)
-    off = _flight(base / "off", None, timing_off)
+    off = _flight(base / "off", None, timing_off, mission_file, planner)
 
     timing_on: dict[str, list[float]] = defaultdict(list)
     server = LiveServer("127.0.0.1", 0)
@@ -207,7 +219,7 @@ def flights(tmp_path_factory) -> dict[str, Any]:
     def fly_when_connected() -> None:
         connected.wait(10)
         try:
-            holder["result"] = _flight(base / "on", server, timing_on)
+            holder["result"] = _flight(base / "on", server, timing_on, mission_file, planner)
         finally:
             stop.set()
 
@@ -233,6 +245,11 @@ def flights(tmp_path_factory) -> dict[str, Any]:
         "stats_off": _stats(timing_off),
         "stats_on": _stats(timing_on),
     }
+
+
+@pytest.fixture(scope="module")
+def flights(tmp_path_factory) -> dict[str, Any]:
+    return _flights(tmp_path_factory.mktemp("live"))
 
 
 def test_a_client_gets_server_info_the_fix_topics_and_the_logged_messages(flights):
@@ -279,6 +296,105 @@ def test_a_client_that_never_reads_does_not_slow_the_flight(flights):
     assert on["tick_p99_ms"] <= 2 * off["tick_p99_ms"] + 20
     # the stalled client got at most what fitted its queue and the socket buffers
     assert flights["stalled_received"] < flights["sent"]
+
+
+# A client in its own process, as Foxglove is: "read" subscribes to every channel but the
+# raw MAVLink (what the layout's panels ask for) and reads all; "stall" subscribes to every
+# channel advertised by the time the first fix is, then never reads. Both run until their
+# stdin closes, then print how many messages they got.
+_CLIENT = """
+import asyncio, json, socket, sys, threading
+import websockets
+port, mode = int(sys.argv[1]), sys.argv[2]
+done = threading.Event()
+threading.Thread(target=lambda: (sys.stdin.read(), done.set()), daemon=True).start()
+async def main():
+    sock = socket.socket()
+    if mode == "stall":
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 2048)
+    sock.connect(("127.0.0.1", port))
+    async with websockets.connect(f"ws://127.0.0.1:{port}", sock=sock, max_size=None,
+            subprotocols=["foxglove.sdk.v1", "foxglove.websocket.v1"], max_queue=1) as ws:
+        print("ready", flush=True)
+        n, stalled = 0, False
+        while not done.is_set():
+            if stalled:
+                await asyncio.sleep(0.05)
+                continue
+            try:
+                frame = await asyncio.wait_for(ws.recv(), 0.1)
+            except TimeoutError:
+                continue
+            if isinstance(frame, bytes):
+                n += 1
+                continue
+            msg = json.loads(frame)
+            if msg["op"] != "advertise":
+                continue
+            subs = [{"id": c["id"], "channelId": c["id"]} for c in msg["channels"]
+                    if mode == "stall" or c["topic"] != "/mavlink/raw"]
+            await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+            stalled = mode == "stall" and any(c["topic"].endswith("/fix") for c in msg["channels"])
+        print(json.dumps({"received": n}), flush=True)
+asyncio.run(main())
+"""
+
+
+def _with_client(port: int, mode: str, fly: Callable[[], Any]) -> tuple[Any, int]:
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _CLIENT, str(port), mode],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
+        result = fly()
+        out, _ = proc.communicate("", timeout=30)
+    finally:
+        proc.kill()
+    return result, json.loads(out.strip().splitlines()[-1])["received"]
+
+
+@pytest.mark.slow
+def test_decision_latency_on_the_example_mission(tmp_path):
+    """docs/fly.md's figures: reactive EMAC on missions/example.yaml at 20x, without live
+    view, served with no client, to a stalled client and to a reading client, each client
+    in its own process (`pytest -m slow tests/record -k latency -s`)."""
+    example = Path(__file__).resolve().parents[2] / "missions" / "example.yaml"
+    cases = [
+        ("no --live", False, None),
+        ("--live, no client", True, None),
+        ("--live, a stalled client", True, "stall"),
+        ("--live, a reading client", True, "read"),
+    ]
+    rows = []
+    for i, (case, live, client) in enumerate(cases):
+        timing: dict[str, list[float]] = defaultdict(list)
+        received = sent = 0
+        with LiveServer("127.0.0.1", 0) as server:
+            sink = server if live else None
+
+            def run(out: Path = tmp_path / str(i), sink: Any = sink, timing: Any = timing) -> Any:
+                return _flight(out, sink, timing, example, "emac")
+
+            if client is None:
+                result = run()
+            else:
+                result, received = _with_client(server.port, client, run)
+            sent = server.sent
+        assert result.completed, (case, result.outcome())
+        rows.append((case, _stats(timing), result.completion_s, received, sent))
+    print()
+    for case, st, done, received, sent in rows:
+        print(
+            f"| {case} | {st['decision_p50_ms']:.1f} | {st['decision_p95_ms']:.1f} | "
+            f"{st['decision_max_ms']:.1f} | {st['tick_p50_ms']:.1f} | {st['tick_p99_ms']:.1f} | "
+            f"{done:.1f} | {received} of {sent} |"
+        )
+    base = rows[0][1]["decision_p95_ms"]
+    assert all(st["decision_p95_ms"] <= 3 * base + 10 for _, st, *_ in rows)
 
 
 async def _stalled_and_counted(port: int, go: threading.Event) -> int:
@@ -433,3 +549,100 @@ def test_replay_refuses_a_bad_speed_and_a_non_log(tmp_path, plan_log):
             replay(junk, server)
         with pytest.raises(LogError, match=r"missing\.mcap"):
             replay(tmp_path / "missing.mcap", server)
+
+
+async def _watch_cli(port: int, want: str, proc: Any) -> Client:
+    """Subscribe to everything a CLI's server advertises until the process exits."""
+    client = Client(port)
+    stop = threading.Event()
+    watcher = threading.Thread(target=lambda: (proc.wait(120), stop.set()))
+    watcher.start()
+    await client.run(stop)
+    watcher.join()
+    assert any(t == want for t in client.advertised.values()), client.advertised
+    return client
+
+
+def _cli(*args: str) -> Any:
+    import subprocess
+    import sys
+
+    return subprocess.Popen(
+        [sys.executable, "-m", "uavcover.cli", *args],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+
+
+def _served_port(proc: Any, prefix: str) -> int:
+    """The port a command says it serves on, from its stderr line `prefix ... ws://HOST:PORT`."""
+    import re
+
+    for line in proc.stderr:
+        if line.startswith(prefix):
+            return int(re.search(r"ws://[^ ]+:(\d+)", line).group(1))
+    raise AssertionError(f"no {prefix!r} line: {proc.communicate()}")
+
+
+def test_cli_fly_live_serves_the_flight(tmp_path):
+    proc = _cli(
+        "fly", str(TINY), "--sim", "--speedup", "20", "--mode", "reactive", "--planner",
+        "frontier", "--time-limit", "40", "--live", "127.0.0.1:0", "--json",
+        "--out", str(tmp_path / "run"),
+    )  # fmt: skip
+    try:
+        port = _served_port(proc, "live: ")
+        client = asyncio.run(_watch_cli(port, "/fly/a/fix", proc))
+        out = proc.stdout.read()
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, out
+    logged = _mcap_messages(tmp_path / "run" / "flight.mcap")
+    got = client.received["/fly/a/fix"]
+    assert got and set(got) <= set(logged["/fly/a/fix"])
+    assert (tmp_path / "run" / "layout.json").is_file()
+
+
+def test_cli_replay_serves_a_log(plan_log):
+    proc = _cli("replay", str(plan_log), "--live", "127.0.0.1:0", "--speed", "500")
+    try:
+        port = _served_port(proc, "serving ")
+        client = asyncio.run(_watch_cli(port, "/plan/lawnmower/stats", proc))
+        out = proc.stdout.read()
+    finally:
+        proc.kill()
+    assert proc.returncode == 0
+    logged = _mcap_messages(plan_log)
+    assert sorted(client.received["/plan/lawnmower/stats"]) == sorted(
+        logged["/plan/lawnmower/stats"]
+    )
+    assert out.startswith(f"served {sum(len(v) for v in logged.values())} messages")
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["replay", "LOG", "--speed", "-1"], "--speed"),
+        (["replay", "LOG", "--speed", "nan"], "--speed"),
+        (["replay", "LOG", "--live", "localhost:99999"], "--live"),
+        (["replay", "missing.mcap"], "missing.mcap: no such log file"),
+        (["replay", "JUNK"], "not an MCAP log"),
+        (["replay", "LOG", "--live", "127.0.0.1:BUSY"], "choose another address"),
+        (["fly", str(TINY), "--sim", "--live", "nope"], "--live 'nope'"),
+    ],
+)
+def test_cli_bad_input_is_one_line_and_exit_2(args, message, plan_log, tmp_path):
+    from typer.testing import CliRunner
+
+    from uavcover.cli import app
+
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"\x89MCAP0\r\n but then nothing valid")
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        swap = {"LOG": str(plan_log), "JUNK": str(junk)}
+        args = [swap.get(a, a).replace("BUSY", str(busy.getsockname()[1])) for a in args]
+        res = CliRunner().invoke(app, args)
+    assert res.exit_code == 2, res.output
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], lines
