@@ -10,7 +10,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import shapely
 from pyproj import CRS, Transformer
+from shapely.geometry.base import BaseGeometry
 
 
 @dataclass(frozen=True)
@@ -46,3 +48,12 @@ class LocalFrame:
         """(lat_deg, lon_deg) of points given in local metres."""
         lon, lat = self._to_geo.transform(np.asarray(east_m, float), np.asarray(north_m, float))
         return np.asarray(lat), np.asarray(lon)
+
+    def geometry_to_local(self, geom: BaseGeometry) -> BaseGeometry:
+        """A shapely geometry in (lon, lat) degrees (GeoJSON order), in local (east, north) m."""
+
+        def fn(xy: np.ndarray) -> np.ndarray:
+            east, north = self.to_local(xy[:, 1], xy[:, 0])
+            return np.stack([east, north], axis=1)
+
+        return shapely.transform(geom, fn)

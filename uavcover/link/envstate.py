@@ -5,10 +5,8 @@ the flight: the vehicles still flying, on the cells their reported positions map
 the cells the team has actually covered (from telemetry) marked seen. The env is built
 for the mission's site (its area and no-fly cells) with one agent per remaining vehicle,
 reset on those start cells, and then the covered cells are marked seen; observations
-are recomputed so that any planner -- classical or learned -- acts on this state.
-
-The marking writes the env's cell codes (`code`, `remaining`) and re-runs its
-observation step: the env has no public "set coverage" call yet.
+are recomputed so that any planner -- classical or learned -- acts on this state
+(`CoverageEnv.mark_seen`).
 """
 
 from __future__ import annotations
@@ -18,7 +16,7 @@ from dataclasses import replace
 import numpy as np
 
 from uavcover.env import CoverageEnv, MapSpec, TaskConfig
-from uavcover.mission.site import Site
+from uavcover.mission.site import Site, nearest_free_cells
 
 
 def free_cells(site: Site) -> np.ndarray:
@@ -27,21 +25,10 @@ def free_cells(site: Site) -> np.ndarray:
 
 
 def start_cells(site: Site, wanted: list[tuple[int, int]]) -> np.ndarray:
-    """(n, 2) distinct free cells, each the nearest free one not yet taken to `wanted[i]`."""
-    free = np.argwhere(free_cells(site))
-    taken = np.zeros(len(free), dtype=bool)
-    out = []
-    for r, c in wanted:
-        d = (
-            np.abs(free[:, 0] - r)
-            + np.abs(free[:, 1] - c)
-            + 0.001 * np.hypot(free[:, 0] - r, free[:, 1] - c)
-        )
-        d[taken] = np.inf
-        i = int(np.argmin(d))
-        taken[i] = True
-        out.append(free[i])
-    return np.asarray(out, dtype=np.int64)
+    """(n, 2) distinct free cells, each the nearest free one not yet taken to `wanted[i]`
+    (`site.nearest_free_cells`, the rule launch cells follow)."""
+    points = np.asarray(wanted, dtype=float).reshape(-1, 2) + 0.5  # the cells' centres
+    return nearest_free_cells(free_cells(site), points)
 
 
 def flight_env(

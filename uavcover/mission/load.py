@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
 import shapely
 from pydantic import ValidationError
 from ruamel.yaml import YAML
@@ -205,7 +204,7 @@ def _plain(node: Any) -> Any:
 def _check(spec: MissionSpec, where: _Locator, base_dir: Path, text: str, path: str) -> Mission:
     area = _polygon(spec.area, ("area",), where, base_dir)
     frame = LocalFrame(area.centroid.y, area.centroid.x)
-    local = _to_local(area, frame)
+    local = frame.geometry_to_local(area)
     area_m2 = float(local.area)
     x0, y0, x1, y1 = local.bounds
     side = math.hypot(x1 - x0, y1 - y0) / spec.grid.cell_size_m  # any rotation fits in this
@@ -306,19 +305,11 @@ def _check_launch(launch, area, no_fly, frame, where, loc) -> None:
         if geom.contains(point):
             raise where.error(loc, "the launch point is inside a no-fly zone")
     e, n = frame.to_local(launch[0], launch[1])
-    local = _to_local(area, frame)
+    local = frame.geometry_to_local(area)
     if local.distance(shapely.Point(float(e), float(n))) > MAX_LAUNCH_DISTANCE_M:
         raise where.error(
             loc, f"the launch point is more than {MAX_LAUNCH_DISTANCE_M / 1000:g} km from the area"
         )
-
-
-def _to_local(geom: BaseGeometry, frame: LocalFrame) -> BaseGeometry:
-    def fn(xy):
-        e, n = frame.to_local(xy[:, 1], xy[:, 0])
-        return np.stack([e, n], axis=1)
-
-    return shapely.transform(geom, fn)
 
 
 def _polygon(spec: PolygonSpec, loc: tuple[Any, ...], where: _Locator, base_dir: Path):

@@ -46,22 +46,12 @@ class Site:
     sensors: tuple[int, ...]
 
 
-def to_local(geom: BaseGeometry, frame: LocalFrame) -> BaseGeometry:
-    """A (lon, lat) geometry in local east/north metres."""
-
-    def fn(xy: np.ndarray) -> np.ndarray:
-        e, n = frame.to_local(xy[:, 1], xy[:, 0])
-        return np.stack([e, n], axis=1)
-
-    return shapely.transform(geom, fn)
-
-
 def build_site(mission: Mission) -> Site:
     """Rasterize the mission's area and no-fly zones; place the launch cells; size sensors."""
     c = mission.area.centroid
     frame = LocalFrame(float(c.y), float(c.x))
-    area_local = to_local(mission.area, frame)
-    no_fly_local = tuple(to_local(z, frame) for z in mission.no_fly)
+    area_local = frame.geometry_to_local(mission.area)
+    no_fly_local = tuple(frame.geometry_to_local(z) for z in mission.no_fly)
     heading = mission.heading_deg
     if heading is None:
         heading = auto_heading_deg(area_local)
@@ -103,17 +93,35 @@ def launch_cells(
     grid: GridFrame, free: np.ndarray, launches: list[tuple[float, float]]
 ) -> np.ndarray:
     """(n, 2) distinct free cells, each the nearest not yet taken to its launch (lat, lon)."""
+    if int(free.sum()) < len(launches):
+        raise MissionError(f"{len(launches)} vehicles do not fit on {int(free.sum())} free cells")
+    points = []
+    for lat, lon in launches:
+        row, col = grid.local_to_grid(*grid.frame.to_local(lat, lon))
+        points.append((float(row), float(col)))
+    return nearest_free_cells(free, np.asarray(points))
+
+
+def nearest_free_cells(free: np.ndarray, points_rc: np.ndarray) -> np.ndarray:
+    """(n, 2) int distinct free cells: for each point in turn, the free cell not yet taken
+    whose centre is nearest to it (straight-line distance).
+
+    free:      (H, W) bool cells a vehicle may be on (at least n of them).
+    points_rc: (n, 2) float (row, col) in fractional grid coordinates: a cell (r, c) spans
+               [r, r + 1) x [c, c + 1), so its centre is (r + 0.5, c + 0.5).
+
+    The one placement rule of the project: launch cells at planning, and the cells a
+    flight's vehicles are put on for a re-plan or a decision (a vehicle off the grid or
+    over a blocked cell goes to the nearest free one; two on one cell are split).
+    """
     cells = np.argwhere(free)
-    centres = grid.cell_centre_local(cells)
-    if len(cells) < len(launches):
-        raise MissionError(f"{len(launches)} vehicles do not fit on {len(cells)} free cells")
+    centres = cells + 0.5
     taken = np.zeros(len(cells), dtype=bool)
     out = []
-    for lat, lon in launches:
-        e, n = grid.frame.to_local(lat, lon)
-        d = np.hypot(centres[:, 0] - float(e), centres[:, 1] - float(n))
+    for r, c in np.asarray(points_rc, dtype=float):
+        d = np.hypot(centres[:, 0] - r, centres[:, 1] - c)
         d[taken] = np.inf
         i = int(np.argmin(d))
         taken[i] = True
         out.append(cells[i])
-    return np.asarray(out, dtype=np.int64)
+    return np.asarray(out, dtype=np.int64).reshape(-1, 2)
