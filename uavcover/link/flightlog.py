@@ -40,9 +40,7 @@ from uavcover.mission.site import Site
 from uavcover.mission.trace import coverage_grid, layout_view
 from uavcover.record import LogSink, LogWriter, stamp
 from uavcover.record.layout import FIX, FLIGHT_TOPICS, write_layout
-from uavcover.record.schemas import LOG_LEVEL
-
-_COV = [0.0] * 9
+from uavcover.record.messages import coverage_stats, location_fix, log_line
 
 
 class FlightLog:
@@ -72,22 +70,14 @@ class FlightLog:
 
     def _write(self, topic: str, schema: str, msg: dict[str, Any], t_ns: int) -> None:
         with self._lock:
-            if not self.log._file.closed:
+            if not self.log.closed:
                 self.log.write(topic, schema, msg, t_ns)
 
     def say(self, text: str, level: str = "info") -> None:
         """An event on /log."""
         t = time.time_ns()
         self.events.append((t, level, text))
-        msg = {
-            "timestamp": stamp(t),
-            "level": LOG_LEVEL[level],
-            "message": text,
-            "name": "uavcover.fly",
-            "file": "",
-            "line": 0,
-        }
-        self._write("/log", "foxglove.Log", msg, t)
+        self._write("/log", "foxglove.Log", log_line(text, t, "uavcover.fly", level), t)
 
     def plans(self, plans: dict[str, list[VehicleMission]]) -> None:
         """The area, no-fly zones and the plans being flown."""
@@ -114,30 +104,18 @@ class FlightLog:
         self._write("/mavlink/raw", "uavcover.MavlinkFrame", msg, t_ns)
 
     def fix(self, vehicle_id: str, lat: float, lon: float, alt_rel_m: float) -> None:
+        """A reported position (degrees, metres above home) on /fly/<vehicle>/fix."""
         t = time.time_ns()
-        msg = {
-            "timestamp": stamp(t),
-            "frame_id": vehicle_id,
-            "latitude": lat,
-            "longitude": lon,
-            "altitude": alt_rel_m,
-            "position_covariance": _COV,
-            "position_covariance_type": 0,
-        }
+        msg = location_fix(vehicle_id, lat, lon, alt_rel_m, t)
         self._write(f"/fly/{vehicle_id}/fix", "foxglove.LocationFix", msg, t)
 
     def stats(self, tracker: CoverageTracker, flight_s: float) -> None:
+        """The coverage so far on /fly/stats, step = whole flight seconds."""
         t = time.time_ns()
-        msg = {
-            "timestamp": stamp(t),
-            "planner": "flight",
-            "step": max(0, int(flight_s)),
-            "covered_fraction": min(1.0, tracker.fraction),
-            "covered_cells": tracker.covered_cells,
-            "needed_cells": tracker.needed_cells,
-            "path_length_m": round(sum(tracker.path_m.values()), 3),
-            "completed": tracker.complete,
-        }
+        msg = coverage_stats(
+            "flight", max(0, int(flight_s)), tracker.fraction, tracker.covered_cells,
+            tracker.needed_cells, sum(tracker.path_m.values()), tracker.complete, t,
+        )  # fmt: skip
         self._write("/fly/stats", "uavcover.CoverageStats", msg, t)
 
     def coverage(self, tracker: CoverageTracker) -> None:
@@ -149,7 +127,7 @@ class FlightLog:
     def finish(self, outcome: dict[str, Any]) -> None:
         """The outcome as metadata, then the summary and footer."""
         with self._lock:
-            if self.log._file.closed:
+            if self.log.closed:
                 return
             self.log.metadata(
                 "uavcover.flight_outcome",

@@ -36,9 +36,8 @@ from uavcover.mission.load import Mission
 from uavcover.mission.site import Site
 from uavcover.record import LogWriter, stamp
 from uavcover.record.layout import View, write_layout
-from uavcover.record.schemas import LOG_LEVEL
+from uavcover.record.messages import coverage_stats, location_fix, log_line
 
-_COV = [0.0] * 9
 _DIAG = math.sqrt(2.0)
 
 
@@ -90,15 +89,7 @@ class RunRecorder:
 
     def say(self, text: str, t_ns: int, level: str = "info") -> None:
         """A foxglove.Log line on /log."""
-        msg = {
-            "timestamp": stamp(t_ns),
-            "level": LOG_LEVEL[level],
-            "message": text,
-            "name": "uavcover.plan",
-            "file": "",
-            "line": 0,
-        }
-        self.log.write("/log", "foxglove.Log", msg, t_ns)
+        self.log.write("/log", "foxglove.Log", log_line(text, t_ns, "uavcover.plan", level), t_ns)
 
     def _geojson(self, plans: dict[str, Any]) -> None:
         fc = geojson_collection(
@@ -174,36 +165,14 @@ class _Stream:
             if not self.active[t, i] and t > 0:
                 continue
             lat, lon = self.latlon[t, i]
-            log.write(
-                f"/plan/{self.name}/{vid}/fix",
-                "foxglove.LocationFix",
-                {
-                    "timestamp": ts,
-                    "frame_id": f"{self.name}/{vid}",
-                    "latitude": float(lat),
-                    "longitude": float(lon),
-                    "altitude": self.alt,
-                    "position_covariance": _COV,
-                    "position_covariance_type": 0,
-                },
-                t_ns,
-            )
+            fix = location_fix(f"{self.name}/{vid}", lat, lon, self.alt, t_ns)
+            log.write(f"/plan/{self.name}/{vid}/fix", "foxglove.LocationFix", fix, t_ns)
         frac = float(self.curve[t])
-        log.write(
-            f"/plan/{self.name}/stats",
-            "uavcover.CoverageStats",
-            {
-                "timestamp": ts,
-                "planner": self.name,
-                "step": t,
-                "covered_fraction": min(1.0, max(0.0, frac)),
-                "covered_cells": round(frac * self.needed),
-                "needed_cells": self.needed,
-                "path_length_m": round(float(self.path_m[t]), 3),
-                "completed": self.completion is not None and t >= self.completion,
-            },
-            t_ns,
-        )
+        stats = coverage_stats(
+            self.name, t, frac, round(frac * self.needed), self.needed, float(self.path_m[t]),
+            self.completion is not None and t >= self.completion, t_ns,
+        )  # fmt: skip
+        log.write(f"/plan/{self.name}/stats", "uavcover.CoverageStats", stats, t_ns)
         if t in self.snaps:
             log.write(
                 f"/plan/{self.name}/coverage", "foxglove.Grid", self._grid(self.snaps[t], ts), t_ns

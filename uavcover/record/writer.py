@@ -135,6 +135,11 @@ class LogWriter:
         self._since_flush = 0
         self._last_flush = time.monotonic()
 
+    @property
+    def closed(self) -> bool:
+        """Whether `close()` has run (nothing more may be written)."""
+        return self._file.closed
+
     def close(self) -> None:
         """Write the summary and footer, and close the file."""
         if self._file.closed:
