@@ -9,7 +9,6 @@ import numpy as np
 
 ACTION_NAMES: tuple[str, ...] = ("stay", "N", "NE", "E", "SE", "S", "SW", "W", "NW")
 NUM_ACTIONS = 9
-STAY = 0
 
 #: (d_row, d_col) per action, shape (9, 2).
 DELTAS = np.array(

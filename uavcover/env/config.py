@@ -7,16 +7,15 @@ Every evaluation report prints `TaskConfig.describe()`.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
 
 from uavcover.errors import ConfigError
 
-#: Sensor sizes the paper names: small 7 x 7 and large 9 x 9 footprints.
+#: The paper's small sensor, 7 x 7 cells: every agent's default (its large one is 9 x 9).
 SMALL_SENSOR = 7
-LARGE_SENSOR = 9
 
 CollisionMode = Literal["deactivate", "stop"]
 
@@ -195,8 +194,3 @@ class TaskConfig:
             raise ConfigError(
                 "agents", f"{self.agents} agents do not fit on the free cells of a {h} x {w} grid"
             )
-
-
-def config_field_names() -> list[str]:
-    """Names of TaskConfig's settings, in declaration order."""
-    return [f.name for f in fields(TaskConfig)]

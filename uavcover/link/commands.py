@@ -168,27 +168,6 @@ def change_speed(link: Link, sysid: int, speed_m_s: float) -> None:
     command(link, sysid, M.MAV_CMD_DO_CHANGE_SPEED, 1, speed_m_s, -1, 0, name="change speed")
 
 
-def reposition(
-    link: Link, sysid: int, lat_deg: float, lon_deg: float, alt_rel_m: float, speed_m_s: float = -1
-) -> None:
-    """Fly to a point and hold there (MAV_CMD_DO_REPOSITION; param 7 AMSL)."""
-    state = link.vehicles.get(sysid)
-    home = state.home_alt_amsl_m if state is not None and state.home_alt_amsl_m is not None else 0
-    command(
-        link,
-        sysid,
-        M.MAV_CMD_DO_REPOSITION,
-        speed_m_s,
-        1,
-        0,
-        math.nan,
-        lat_deg,
-        lon_deg,
-        home + alt_rel_m,
-        name="reposition",
-    )
-
-
 _POSITION_ONLY = 0x0DF8  # use lat/lon/alt; ignore velocity, acceleration, yaw, yaw rate
 
 
