@@ -372,7 +372,7 @@ def test_decision_latency_on_the_example_mission(tmp_path):
     rows = []
     for i, (case, live, client) in enumerate(cases):
         timing: dict[str, list[float]] = defaultdict(list)
-        received = sent = 0
+        received = 0
         with LiveServer("127.0.0.1", 0) as server:
             sink = server if live else None
 
@@ -383,15 +383,16 @@ def test_decision_latency_on_the_example_mission(tmp_path):
                 result = run()
             else:
                 result, received = _with_client(server.port, client, run)
-            sent = server.sent
         assert result.completed, (case, result.outcome())
-        rows.append((case, _stats(timing), result.completion_s, received, sent))
+        logged = _mcap_messages(result.log_path)
+        offered = sum(len(v) for t, v in logged.items() if client == "stall" or t != "/mavlink/raw")
+        rows.append((case, _stats(timing), result.completion_s, received, offered if client else 0))
     print()
-    for case, st, done, received, sent in rows:
+    for case, st, done, received, offered in rows:
         print(
             f"| {case} | {st['decision_p50_ms']:.1f} | {st['decision_p95_ms']:.1f} | "
             f"{st['decision_max_ms']:.1f} | {st['tick_p50_ms']:.1f} | {st['tick_p99_ms']:.1f} | "
-            f"{done:.1f} | {received} of {sent} |"
+            f"{done:.1f} | {f'{received} of {offered}' if offered else '-'} |"
         )
     base = rows[0][1]["decision_p95_ms"]
     assert all(st["decision_p95_ms"] <= 3 * base + 10 for _, st, *_ in rows)
