@@ -25,7 +25,6 @@ __all__ = [
     "flight_sim_config",
     "parse_home",
     "parse_kill",
-    "parse_signing_key",
     "run_until_interrupted",
 ]
 
@@ -66,17 +65,6 @@ def parse_kill(texts: list[str], vehicles: int) -> dict[int, float]:
     return out
 
 
-def parse_signing_key(text: str) -> bytes:
-    """64 hex digits -> the 32-byte MAVLink 2 signing key."""
-    try:
-        key = bytes.fromhex(text)
-    except ValueError:
-        raise ValueError("--signing-key: not hexadecimal (give 64 hex digits)") from None
-    if len(key) != 32:
-        raise ValueError(f"--signing-key: {len(key)} bytes; a key is 32 bytes (64 hex digits)")
-    return key
-
-
 def config_from_options(
     vehicles: int = 1,
     home: str | None = None,
@@ -86,7 +74,7 @@ def config_from_options(
     wind_from_deg: float = 270.0,
     turbulence: float = 0.0,
     seed: int = 0,
-    signing_key: str | None = None,
+    signing_key: bytes | None = None,
     bind: str = "127.0.0.1",
     link_loss_s: float | None = None,
     packet_loss: float = 0.0,
@@ -96,7 +84,11 @@ def config_from_options(
     world: str | None = None,
     obstacle_range_m: float | None = None,
 ) -> SimConfig:
-    """A validated `SimConfig` from command-line values; ValueError with a one-line reason."""
+    """A validated `SimConfig` from command-line values; ValueError with a one-line reason.
+
+    signing_key: the 32-byte key, already read (from a key file or the environment: a key
+    given on the command line would be visible to every user of the machine).
+    """
     kwargs = {}
     if autopilot not in AUTOPILOTS:
         raise ValueError(f"--autopilot: {autopilot!r} is not one of {', '.join(AUTOPILOTS)}")
@@ -136,7 +128,7 @@ def config_from_options(
             packet_loss=packet_loss,
             kill_at_s=parse_kill(kill or [], vehicles),
         ),
-        signing_key=parse_signing_key(signing_key) if signing_key else None,
+        signing_key=signing_key,
         autopilot=autopilot,
         **kwargs,
     )

@@ -31,6 +31,8 @@ def test_bench_sim_json_has_the_figures() -> None:
         (["--home", "1,2,3,4"], "--home"),
         (["--signing-key", "xyz"], "--signing-key"),
         (["--signing-key", "00ff"], "--signing-key"),
+        (["--signing-key-file", "/nonexistent/key"], "--signing-key-file"),
+        (["--signing-key-file", "missions/example.yaml"], "--signing-key-file"),
         (["--speedup", "0"], "speedup"),
         (["--vehicles", "0"], "vehicles"),
         (["--turbulence", "5"], "turbulence"),
@@ -76,7 +78,7 @@ def test_options_become_a_config() -> None:
         wind_from_deg=90,
         turbulence=0.2,
         seed=9,
-        signing_key="ab" * 32,
+        signing_key=b"\xab" * 32,
         link_loss_s=7,
         kill=["2@30.5"],
     )

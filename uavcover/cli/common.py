@@ -64,7 +64,7 @@ def default_out_dir(output: str | None, name: str) -> Path:
     return Path(output or "logs") / f"{name}-{stamp}"
 
 
-def signing_key(key_file: str | None) -> bytes | None:
+def read_signing_key(key_file: str | None) -> bytes | None:
     """The MAVLink 2 signing key from `key_file`, else from $UAVCOVER_SIGNING_KEY, else None.
 
     Never from a flag's value: a command line is visible to every user of the machine

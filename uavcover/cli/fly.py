@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from uavcover.cli.app import app
-from uavcover.cli.common import default_out_dir, fail, signing_key
+from uavcover.cli.common import default_out_dir, fail, read_signing_key
 from uavcover.errors import InputError
 
 if TYPE_CHECKING:
@@ -131,7 +131,7 @@ def fly(
         mission = load_mission(mission_file)
         if policy is not None:
             mission = dataclasses.replace(mission, policy=policy)
-        key = signing_key(signing_key_file)
+        key = read_signing_key(signing_key_file)
         faults = _kill_faults(kill or [], [v.id for v in mission.team])
         out_dir = Path(out) if out else default_out_dir(mission.output, f"{mission.name}-fly")
         require_empty_dir(out_dir)

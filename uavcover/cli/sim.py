@@ -8,7 +8,8 @@ from typing import Annotated
 import typer
 
 from uavcover.cli.app import app, bench_app
-from uavcover.cli.common import fail
+from uavcover.cli.common import fail, read_signing_key
+from uavcover.errors import InputError
 
 
 @app.command("sim")
@@ -29,8 +30,13 @@ def sim_(
     ] = 270.0,
     turbulence: Annotated[float, typer.Option(help="Gust sigma / mean wind speed.")] = 0.0,
     seed: Annotated[int, typer.Option(help="Seed of the turbulence and packet loss.")] = 0,
+    signing_key_file: Annotated[
+        str | None,
+        typer.Option(help="Signing key file (else $UAVCOVER_SIGNING_KEY; 64 hex digits)."),
+    ] = None,
     signing_key: Annotated[
-        str | None, typer.Option(metavar="HEX", help="MAVLink 2 signing key (64 hex digits).")
+        str | None,
+        typer.Option(metavar="HEX", hidden=True, help="Refused: use --signing-key-file."),
     ] = None,
     bind: Annotated[str, typer.Option(help="Address the vehicles bind.")] = "127.0.0.1",
     link_loss_s: Annotated[
@@ -69,7 +75,19 @@ def sim_(
 ) -> None:
     """Run the built-in MAVLink vehicle simulator (PX4 SITL ports) until Ctrl-C."""
     from sim.launch import config_from_options, run_until_interrupted
+    from uavcover.link.signing import KEY_ENV
 
+    if signing_key is not None:
+        # the old flag, refused with its replacement: a key in argv is readable by every
+        # user of the machine (`ps`, /proc/PID/cmdline) and lands in shell histories
+        fail(
+            "--signing-key: a key on the command line is visible to every user (ps); put it "
+            f"in a file for --signing-key-file, or in ${KEY_ENV}"
+        )
+    try:
+        key = read_signing_key(signing_key_file)
+    except InputError as err:
+        fail(str(err))
     try:
         config = config_from_options(
             vehicles=vehicles,
@@ -80,7 +98,7 @@ def sim_(
             wind_from_deg=wind_from,
             turbulence=turbulence,
             seed=seed,
-            signing_key=signing_key,
+            signing_key=key,
             bind=bind,
             link_loss_s=link_loss_s,
             packet_loss=packet_loss,

@@ -105,6 +105,10 @@ def load_mission(path: str | Path) -> Mission:
         text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise MissionError(f"{path}: cannot read the mission file ({err.strerror})") from None
+    except UnicodeDecodeError as err:
+        raise MissionError(
+            f"{path}: not a text file (byte {err.start} is not UTF-8); give a mission.yaml"
+        ) from None
     return parse_mission(text, label=label, base_dir=path.parent, path=str(path))
 
 
@@ -333,6 +337,10 @@ def _polygon(spec: PolygonSpec, loc: tuple[Any, ...], where: _Locator, base_dir:
         data = json.loads(file.read_text(encoding="utf-8"))
     except OSError as err:
         raise where.error(gloc, f"cannot read {spec.geojson} ({err.strerror})") from None
+    except UnicodeDecodeError as err:
+        raise where.error(
+            gloc, f"{spec.geojson} is not a text file (byte {err.start} is not UTF-8)"
+        ) from None
     except json.JSONDecodeError as err:
         raise where.error(gloc, f"{spec.geojson} is not valid JSON (line {err.lineno})") from None
     geoms = []
@@ -355,17 +363,13 @@ def _geometries(data: Any) -> list[dict]:
         return []
     kind = data.get("type")
     if kind == "FeatureCollection":
-        out = []
-        for f in data.get("features") or []:
-            out += _geometries(f)
-        return out
+        features = data.get("features")
+        return [g for f in features for g in _geometries(f)] if isinstance(features, list) else []
     if kind == "Feature":
         return _geometries(data.get("geometry"))
     if kind == "GeometryCollection":
-        out = []
-        for g in data.get("geometries") or []:
-            out += _geometries(g)
-        return out
+        parts = data.get("geometries")
+        return [g for p in parts for g in _geometries(p)] if isinstance(parts, list) else []
     return [data]
 
 
