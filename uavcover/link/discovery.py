@@ -85,7 +85,7 @@ class Discovery:
         pts = self.map.points_local
         zones = self.site.no_fly_local
         if len(pts):
-            surface = shapely.union_all(shapely.buffer(shapely.points(pts), SURFACE_M, 4))
+            surface = shapely.union_all(shapely.buffer(shapely.points(pts), SURFACE_M, quad_segs=4))
             zones = (*zones, surface)
         known = dataclasses.replace(
             self.site, obstacles=self.site.obstacles | blocked, no_fly_local=zones

@@ -504,7 +504,13 @@ class Flight:
         r = self.result
         r.covered_fraction = self.tracker.fraction
         r.completed = self.tracker.complete
-        r.flight_s = self._flight_s()
+        # flight time of the whole team, the lost included (all lost: when the last fell)
+        ends = [
+            (v.state.fix.boot_ms - v.boot0_ms) / 1000.0
+            for v in self.vehicles
+            if v.state.fix is not None and v.boot0_ms is not None
+        ]
+        r.flight_s = max([self._flight_s(), *ends])
         r.distance_m = {v.vehicle_id: self.tracker.path_m.get(v.index, 0.0) for v in self.vehicles}
         r.obstacles = self.discovery.outcome()
         self._log_obstacles(force=True)

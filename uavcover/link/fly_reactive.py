@@ -93,6 +93,12 @@ class ReactiveFlight(Flight):
             left = int(self.tracker.uncovered().sum())
             why = ", ".join(f"{v.vehicle_id} {v.state.battery_pct:.0f} %" for v in alive)
             return f"every vehicle is down with {left} cells uncovered (battery: {why})"
+        unseen = self._unseeable()
+        if unseen:
+            return (
+                f"area covered but for {unseen} cells no vehicle can see from a free cell "
+                "(inside sensed obstacles wider than its footprint)"
+            )
         self._watch_progress()
         if flying:
             self._reactive_step(flying)
@@ -133,6 +139,18 @@ class ReactiveFlight(Flight):
                 self._lose(v, str(err))
             self._climbing.discard(v.sysid)
             self.log.say(f"{v.vehicle_id}: mode OFFBOARD again")
+
+    def _unseeable(self) -> int:
+        """How many cells are uncovered, if every uncovered cell is out of sight of every
+        free cell the team could fly to (its largest footprint around each); else 0."""
+        uncovered = self.tracker.uncovered()
+        if not uncovered.any() or not self.discovery.version:
+            return 0
+        k = max(self.site.sensors)
+        seen_from = ndimage.binary_dilation(
+            free_cells(self.discovery.known_site()), structure=np.ones((k, k), bool)
+        )
+        return 0 if (uncovered & seen_from).any() else int(uncovered.sum())
 
     def _watch_progress(self) -> None:
         """No progress: coverage flat for NO_PROGRESS_CELLS cell-flight times (see module)."""

@@ -259,8 +259,19 @@ def format_summary(s: dict[str, Any]) -> str:
             f"completion {f.get('completion_s')} s, flight {f.get('flight_s')} s, "
             f"{len(f.get('losses', []))} lost, {f.get('replans')} re-plans"
         )
+        lost_at = {d.get("vehicle"): d.get("at_s") for d in f.get("lost", []) or []}
         for loss in f.get("losses", []):
-            lines.append(f"\tlost {loss}")
+            at = lost_at.get(str(loss).split(":", 1)[0])
+            lines.append(f"\tlost {loss}" + ("" if at is None else f" (at {at} s)"))
+        obs = f.get("obstacles") or {}
+        if obs.get("scans"):
+            first = obs.get("first_s")
+            lines.append(
+                f"\tobstacles: {obs.get('cells', 0)} cells sensed in the area"
+                + ("" if first is None else f", the first at {first} s")
+                + f" ({obs.get('echo_points', 0)} echo points from {obs.get('scans')} scans"
+                + (f" by {', '.join(obs['sensed_by'])})" if obs.get("sensed_by") else ")")
+            )
         dist = f.get("distance_m", {})
         if dist:
             lines.append(

@@ -1,0 +1,177 @@
+"""Flights through a world the planner does not know: sensing, holds, re-plans, relaunch, ends.
+
+`tiny-world.geojson` stands a 40 m tower (taller than the 20 m flight) on b's first
+lawnmower leg and a 10 m shed (flown over) under a's. Real UDP on loopback, 20x.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from typer.testing import CliRunner
+
+from sim import Simulator
+from sim.launch import flight_sim_config
+from sim.modes import Mode
+from uavcover.cli import app
+from uavcover.link.fly import FlyOptions, fly
+from uavcover.mission import load_mission
+
+HERE = Path(__file__).parent
+TINY = str(HERE / "tiny.yaml")
+WORLD = str(HERE / "tiny-world.geojson")
+runner = CliRunner()
+
+
+def _fly(tmp_path: Path, *args: str) -> dict:
+    out = tmp_path / "run"
+    res = runner.invoke(
+        app,
+        ["fly", TINY, "--sim", "--world", WORLD, "--speedup", "20", "--loss-timeout", "1.5",
+         "--out", str(out), "--json", *args],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    return json.loads(res.output.strip().splitlines()[-1])
+
+
+def _log(path: str, topic: str) -> list[dict]:
+    with open(path, "rb") as f:
+        return [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(topics=[topic])]
+
+
+def test_a_short_reactive_flight_through_a_small_world_covers_it_and_loses_nothing(tmp_path):
+    o = _fly(tmp_path, "--mode", "reactive", "--planner", "frontier")
+    assert o["completed"] and o["covered_fraction"] == 1.0
+    assert o["losses"] == [] and o["lost"] == []
+    assert o["obstacles"]["cells"] >= 1 and o["obstacles"]["scans"] > 100
+    # the discoveries are on a topic Foxglove's Map draws: GeoJSON of cells and echoes
+    (last, *_) = _log(o["log"], "/fly/obstacles")[::-1]
+    kinds = {f["properties"]["kind"] for f in json.loads(last["geojson"])["features"]}
+    assert kinds == {"sensed_cells", "echoes"}
+    events = [m["message"] for m in _log(o["log"], "/log")]
+    assert sum("geofence uploaded and verified" in e for e in events) == 2  # before arming
+    assert min(i for i, e in enumerate(events) if "geofence" in e) < min(
+        i for i, e in enumerate(events) if e.endswith(": armed")
+    )
+
+
+def test_static_flight_holds_and_replans_around_a_sensed_obstacle(tmp_path):
+    o = _fly(tmp_path)
+    assert o["completed"] and o["covered_fraction"] == 1.0 and o["losses"] == []
+    assert o["replans"] >= 1
+    events = [m["message"] for m in _log(o["log"], "/log")]
+    assert any("hold (its route crosses a sensed obstacle)" in e for e in events)
+    assert any("re-plan 1 (sensed obstacle on the route of" in e for e in events)
+    assert not any("not uploaded" in e for e in events)
+    res = runner.invoke(app, ["inspect", o["log"]])
+    assert res.exit_code == 0 and "obstacles: " in res.output and "cells sensed" in res.output
+
+
+def test_static_flight_blind_to_the_sensor_loses_a_vehicle_to_the_tower(tmp_path):
+    o = _fly(tmp_path, "--ignore-obstacles", "--time-limit", "300")
+    assert o["obstacles"]["cells"] == 0
+    assert any(loss.startswith("b: no heartbeat") for loss in o["losses"])
+    assert o["lost"][0]["vehicle"] == "b"
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (["--world", "/nonexistent/w.geojson"], "no such world file"),
+        (["--world", TINY], "not JSON"),
+        (["--world", WORLD, "--obstacle-range", "0"], "--obstacle-range"),
+    ],
+)
+def test_fly_world_errors_are_one_line_exit_2(tmp_path, args, says):
+    out = tmp_path / "o"
+    res = runner.invoke(app, ["fly", TINY, "--sim", "--out", str(out), *args])
+    assert res.exit_code == 2, res.output
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and says in lines[0]
+    assert not out.exists()  # nothing half-written
+
+
+def _api_flight(tmp_path: Path, at_s: float, fault, **options):
+    """Fly tiny.yaml reactively through the world with `fault(simulator)` at `at_s`."""
+    mission = load_mission(TINY)
+    cfg = flight_sim_config(
+        2, *mission.home, 20.0, mission.wind_speed_m_s, mission.wind_from_deg,
+        mission.turbulence, world=WORLD, cell_m=mission.cell_size_m,
+    )  # fmt: skip
+    opened: list[str] = []
+    world = os.path.realpath(WORLD)
+
+    def audit(event: str, args: tuple) -> None:
+        if event == "open" and isinstance(args[0], str) and os.path.realpath(args[0]) == world:
+            opened.append(threading.current_thread().name)
+
+    with Simulator(cfg) as sim:
+        done = []
+
+        def tick(flight_s: float) -> None:
+            if flight_s >= at_s and not done:
+                done.append(flight_s)
+                with sim.lock:
+                    fault(sim)
+
+        _AUDIT.append(audit)  # from here on: the flight, on the ground's threads
+        try:
+            result = fly(
+                mission, [e.url for e in sim.endpoints], tmp_path / "run",
+                FlyOptions(mode="reactive", planner="frontier", loss_timeout_s=1.5,
+                           land_timeout_s=180.0, **options),
+                on_tick=tick,
+            )  # fmt: skip
+        finally:
+            _AUDIT.clear()
+        fences = [(v.fence, v.local_of) for v in sim.vehicles]
+    assert opened == [], f"the ground opened the world file ({opened})"
+    return result, fences
+
+
+#: Audit hooks of the running test (Python's hooks cannot be removed, so one dispatches).
+_AUDIT: list = []
+
+
+def _dispatch(event: str, args: tuple) -> None:
+    for hook in list(_AUDIT):
+        hook(event, args)
+
+
+sys.addaudithook(_dispatch)
+
+
+def test_no_idle_wait_once_every_vehicle_is_down(tmp_path):
+    def drain(sim: Simulator) -> None:
+        for v in sim.vehicles:
+            v.battery.frac = 0.16  # the low-battery failsafe lands them, nothing to spare
+
+    result, _ = _api_flight(tmp_path, 20.0, drain, time_limit_s=900.0)
+    o = result.outcome()
+    assert o["end_reason"].startswith("every vehicle is down with"), o["end_reason"]
+    assert "battery: a 1" in o["end_reason"]  # says why
+    assert not o["completed"] and o["flight_s"] < 250.0  # not the 900 s limit
+
+
+def test_a_landed_vehicle_with_battery_to_spare_goes_up_again_and_fences_hold(tmp_path):
+    def land_a(sim: Simulator) -> None:
+        sim.vehicles[0].set_mode(Mode.LAND)  # e.g. a crew's land: most of its battery left
+
+    result, fences = _api_flight(tmp_path, 15.0, land_a, time_limit_s=900.0)
+    o = result.outcome()
+    assert o["completed"] and o["covered_fraction"] == 1.0 and o["losses"] == []
+    events = [m["message"] for m in _log(str(result.log_path), "/log")]
+    assert any(e.startswith("a: sent up again (") for e in events), events
+    # the fence each vehicle enforces (uploaded, verified) holds its home and the area
+    corners = list(load_mission(TINY).area.exterior.coords)
+    for fence, local_of in fences:
+        assert len(fence.inclusion_polygons) == 1 and fence.contains(0.0, 0.0)
+        assert all(fence.contains(*local_of(lat, lon)) for lon, lat in corners)
+    assert math.isfinite(o["flight_s"])
