@@ -1,0 +1,60 @@
+"""Start-up stays light: commands import torch (and the other heavy libraries) only when
+they need them. Each check runs the command in a fresh interpreter and reads sys.modules."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ROOT / "tests" / "fly" / "tiny.yaml"  # lawnmower only: no learned planner
+
+_PROBE = """
+import json, sys
+from uavcover.cli import main
+sys.argv = ["uavcover", *json.loads(sys.argv[1])]
+try:
+    main()
+except SystemExit:
+    pass
+heavy = ["torch", "matplotlib", "uavcover.learn", "sim"]
+print(json.dumps({m: m in sys.modules for m in heavy}), file=sys.stderr)
+"""
+
+
+def _loaded(args: list[str]) -> dict[str, bool]:
+    """Which heavy modules `uavcover ARGS` imported (its own output is discarded)."""
+    res = subprocess.run(
+        [sys.executable, "-c", _PROBE, json.dumps(args)],
+        capture_output=True, text=True, cwd=ROOT, timeout=120,
+    )  # fmt: skip
+    return json.loads(res.stderr.strip().splitlines()[-1])
+
+
+@pytest.fixture(scope="module")
+def plan_log(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("startup") / "plan"
+    loaded = _loaded(["plan", str(TINY), "--out", str(out), "--quiet"])
+    assert (out / "plan.mcap").is_file()
+    # a mission of classical planners never loads the learned ones (nor torch)
+    assert not loaded["torch"] and not loaded["uavcover.learn"], loaded
+    return out / "plan.mcap"
+
+
+def test_help_imports_no_heavy_library() -> None:
+    assert not any(_loaded(["--help"]).values())
+
+
+def test_inspect_does_not_import_torch(plan_log: Path) -> None:
+    loaded = _loaded(["inspect", str(plan_log)])
+    assert not loaded["torch"] and not loaded["uavcover.learn"] and not loaded["sim"], loaded
+
+
+def test_the_probe_sees_torch_when_a_command_needs_it() -> None:
+    # the check above can fail: eval of a learned planner does import torch
+    args = ["eval", "--planner", "emac", "--trials", "1", "--json"]
+    assert _loaded(args)["torch"]
