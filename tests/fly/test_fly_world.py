@@ -98,6 +98,16 @@ def test_fly_world_errors_are_one_line_exit_2(tmp_path, args, says):
     assert not out.exists()  # nothing half-written
 
 
+def test_a_reactive_flight_above_the_altitude_limit_is_refused_at_load(tmp_path):
+    high = tmp_path / "high.yaml"
+    high.write_text(Path(TINY).read_text().replace("altitude_m: 20", "altitude_m: 130"))
+    res = runner.invoke(app, ["fly", str(high), "--sim", "--mode", "reactive",
+                              "--out", str(tmp_path / "o")])  # fmt: skip
+    assert res.exit_code == 2 and len(res.output.strip().splitlines()) == 1
+    assert "altitude_m: 130 m is outside the limits [5, 120] m" in res.output
+    assert not (tmp_path / "o").exists()
+
+
 def _api_flight(tmp_path: Path, at_s: float, fault, **options):
     """Fly tiny.yaml reactively through the world with `fault(simulator)` at `at_s`."""
     mission = load_mission(TINY)

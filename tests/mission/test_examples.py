@@ -85,7 +85,7 @@ def test_a_failed_safety_check_writes_nothing(small_file: Path, tmp_path: Path):
     out = tmp_path / "new" / "folders" / "out"
     result = CliRunner().invoke(app, ["plan", str(small_file), "--out", str(out)])
     assert result.exit_code == 2, result.output
-    assert "altitude 150 m is outside the limits" in result.output
+    assert "150 m is outside the limits [5, 120] m" in result.output  # refused at load
     assert len(result.output.strip().splitlines()) == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mission.yaml"]
 

@@ -268,6 +268,14 @@ def _check(spec: MissionSpec, where: _Locator, base_dir: Path, text: str, path: 
     lim = spec.limits
     if lim.min_altitude_m >= lim.max_altitude_m:
         raise where.error(("limits", "min_altitude_m"), "must be below limits.max_altitude_m")
+    # refused here, for every mode: a reactive flight has no planned items for the safety
+    # check to catch it on, and a static plan should not be computed to be refused
+    if not lim.min_altitude_m <= spec.altitude_m <= lim.max_altitude_m:
+        raise where.error(
+            ("altitude_m",),
+            f"{spec.altitude_m:g} m is outside the limits [{lim.min_altitude_m:g}, "
+            f"{lim.max_altitude_m:g}] m (limits.min_altitude_m / max_altitude_m)",
+        )
     return Mission(
         name=spec.name,
         path=path,
