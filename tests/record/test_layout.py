@@ -146,3 +146,51 @@ def test_map_zoom_is_the_closest_that_fits_the_area(extent):
 
     z = View(47.4, 8.5, extent).zoom()
     assert pixels(z) <= 500 < pixels(z + 1)
+
+
+# Keys of the layout format the app exports that the SDK's newer layout model has no field
+# for: the panel title (kept in the panel's config in that format) and the Map's centre.
+_LEGACY_KEYS = {"title", "center"}
+
+
+def _camel(name: str) -> str:
+    head, *rest = name.split("_")
+    return head + "".join(w.capitalize() for w in rest)
+
+
+def _check_against(config: dict, cls: type, where: str) -> None:
+    """Every key of config is a field of the SDK's generated settings class cls (foxglove-sdk
+    `foxglove.layouts`, generated from the app's own panel settings), and every value of a
+    field typed as a set of literals is one of them."""
+    import dataclasses
+    import typing
+
+    hints = typing.get_type_hints(cls)
+    fields = {_camel(f.name): hints[f.name] for f in dataclasses.fields(cls)}
+    for key, value in config.items():
+        assert key in fields or key in _LEGACY_KEYS, f"{where}.{key}: not a {cls.__name__} field"
+        literals = [
+            a for a in typing.get_args(fields.get(key)) if typing.get_origin(a) is typing.Literal
+        ] + ([fields[key]] if typing.get_origin(fields.get(key)) is typing.Literal else [])
+        allowed = {v for lit in literals for v in typing.get_args(lit)}
+        if allowed:
+            assert value in allowed, f"{where}.{key}: {value!r} is not one of {sorted(allowed)}"
+
+
+def test_panel_settings_are_the_apps_own(planned: Path):
+    """Checked against foxglove-sdk's layout model, so Import layout finds what it expects."""
+    fl = pytest.importorskip("foxglove.layouts")
+    panels = json.loads((planned / "layout.json").read_text())["configById"]
+    m, d3, plot, log = panels[MAP_ID], panels[THREE_D_ID], panels[PLOT_ID], panels[LOG_ID]
+    _check_against(m, fl.MapConfig, "map")
+    for topic, settings in m["topicConfig"].items():
+        _check_against(settings, fl.MapTopicSettings, f"map.topicConfig[{topic}]")
+    _check_against(d3, fl.ThreeDeeConfig, "3D")
+    _check_against(d3["cameraState"], fl.ThreeDeeCameraState, "3D.cameraState")
+    _check_against(d3["publish"], fl.ThreeDeePublishSettings, "3D.publish")
+    for topic, settings in d3["topics"].items():
+        _check_against(settings, fl.BaseRendererGridTopicSettings, f"3D.topics[{topic}]")
+    _check_against(plot, fl.PlotConfig, "Plot")
+    for i, series in enumerate(plot["paths"]):
+        _check_against(series, fl.PlotSeries, f"Plot.paths[{i}]")
+    _check_against(log, fl.LogConfig, "Log")
