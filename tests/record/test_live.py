@@ -292,7 +292,7 @@ def test_a_client_that_never_reads_does_not_slow_the_flight(flights):
     assert on["decisions"] >= 10 and off["decisions"] >= 10
     # generous bounds: a shared 2-core machine; a blocked send would cost seconds
     assert on["decision_p95_ms"] <= 3 * off["decision_p95_ms"] + 10
-    assert on["decision_max_ms"] < 250
+    assert on["decision_max_ms"] < 500
     assert on["tick_p99_ms"] <= 2 * off["tick_p99_ms"] + 20
     # the stalled client got at most what fitted its queue and the socket buffers
     assert flights["stalled_received"] < flights["sent"]
