@@ -647,3 +647,27 @@ def test_cli_bad_input_is_one_line_and_exit_2(args, message, plan_log, tmp_path)
     assert res.exit_code == 2, res.output
     lines = res.output.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], lines
+
+
+def test_a_late_client_gets_the_last_geojson_at_the_current_time():
+    async def late(port: int) -> dict[str, list[tuple[int, bytes]]]:
+        client = Client(port)
+        stop = threading.Event()
+        task = asyncio.create_task(client.run(stop))
+        for _ in range(100):
+            if client.received.get("/mission/geojson"):
+                break
+            await asyncio.sleep(0.02)
+        stop.set()
+        await task
+        return client.received
+
+    with LiveServer("127.0.0.1", 0) as server:
+        server.add_channel("/mission/geojson", "foxglove.GeoJSON", b"{}")
+        server.add_channel("/log", "foxglove.Log", b"{}")
+        server.add_message("/mission/geojson", b'{"geojson":"old"}', 100)
+        server.add_message("/mission/geojson", b'{"geojson":"new"}', 200)
+        server.add_message("/log", b'{"message":"later"}', 900)
+        received = asyncio.run(late(server.port))
+    assert received["/mission/geojson"] == [(900, b'{"geojson":"new"}')]
+    assert "/log" not in received  # sent before it subscribed, and not latched

@@ -14,7 +14,8 @@ dropped if even its control queue fills. The flight loop never waits on the netw
 A client that connects late has missed the messages published once: the area, no-fly
 zones and plans on `/mission/geojson`. The server keeps the last message of each such
 "latched" channel (schema `foxglove.GeoJSON`) and sends it again when a client
-subscribes to it; those repeats go to the WebSocket clients only, never to the log.
+subscribes to it, stamped with the latest log time sent; those repeats go to the
+WebSocket clients only, never to the log.
 
 `replay()` serves a recorded MCAP log (plan or flight) the same way, paced by its log
 times at a chosen speed.
@@ -130,7 +131,8 @@ class LiveServer:
         self._context = foxglove.Context()  # its own: nothing else of the process logs here
         self._channels: dict[str, Any] = {}
         self._schema_names: dict[str, str] = {}
-        self._latched: dict[str, tuple[bytes, int]] = {}
+        self._latched: dict[str, bytes] = {}
+        self._now_ns = 0  # the latest log time sent: the clients' clock
         self._subscriptions = 0
         self._first_subscription = threading.Event()
         self.sent = 0
@@ -176,7 +178,8 @@ class LiveServer:
             return
         if self._schema_names[topic] in LATCHED_SCHEMAS:
             with self._lock:
-                self._latched[topic] = (data, log_time_ns)
+                self._latched[topic] = data
+        self._now_ns = max(self._now_ns, log_time_ns)
         channel.log(data, log_time=log_time_ns)
         self.sent += 1
 
@@ -242,8 +245,10 @@ class LiveServer:
         self._first_subscription.set()
         if latched is not None and channel is not None:
             # repeats the last message to every subscriber of the channel: harmless for a
-            # state such as the mission's GeoJSON, and only ever to the WebSocket clients
-            channel.log(latched[0], log_time=latched[1])
+            # state such as the mission's GeoJSON, and only ever to the WebSocket clients;
+            # stamped with the clients' current time, so that a live timeline (the latest
+            # time received) never steps back
+            channel.log(latched, log_time=self._now_ns)
 
     def _unsubscribed(self) -> None:
         with self._lock:
