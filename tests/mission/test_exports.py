@@ -95,8 +95,9 @@ def test_waypoints_file_loads_in_pymavlink_and_round_trips(small, tmp_path: Path
         assert w.command == it.command
         assert w.seq == it.seq + 1
         for a in ("param1", "param2", "param3", "param4"):
-            want = getattr(it, a)
-            assert getattr(w, a) == pytest.approx(0.0 if math.isnan(want) else want)
+            # an unset parameter (NaN: the yaw) stays unset; 0 would be "face north" on PX4
+            got, want = getattr(w, a), getattr(it, a)
+            assert (math.isnan(got) and math.isnan(want)) or got == pytest.approx(want), a
         if it.is_positional:
             assert round(w.x * 1e7) == it.x and round(w.y * 1e7) == it.y
             assert w.z == pytest.approx(it.z)
@@ -248,3 +249,34 @@ def test_the_example_missions_takeoff_lies_inside_its_own_fence(tmp_path: Path):
         pts = [(it.lon_deg, it.lat_deg) for it in items if it.is_positional] + [home[::-1]]
         for a, b in itertools.pairwise(pts):
             assert ring.buffer(1e-9).covers(shapely.LineString([a, b]))
+
+
+def test_plan_speeds_are_whole_numbers_and_firmware_follows_the_autopilot(small_text, tmp_path):
+    """Mission Planner's .plan reader takes cruiseSpeed / hoverSpeed as integers only;
+    firmwareType is the mission's autopilot (MAV_AUTOPILOT: PX4 12, ArduPilot 3)."""
+    mission = parse_mission(small_text)  # speed_m_s: 8
+    site = build_site(mission)
+    m = _missions(mission, site)[0]
+    doc = plan_document(m, mission.area, mission.no_fly, mission.speed_m_s, mission.altitude_m)
+    text = json.dumps(doc)
+    assert '"cruiseSpeed": 8,' in text and '"hoverSpeed": 8,' in text
+    assert doc["mission"]["firmwareType"] == 12 and mission.autopilot == "px4"
+    odd = plan_document(m, mission.area, mission.no_fly, 7.5, mission.altitude_m)
+    assert odd["mission"]["cruiseSpeed"] == 7.5
+    ap = parse_mission(small_text + "autopilot: ardupilot\n")
+    assert ap.autopilot == "ardupilot"
+    doc = plan_document(m, ap.area, ap.no_fly, ap.speed_m_s, ap.altitude_m, autopilot=ap.autopilot)
+    assert doc["mission"]["firmwareType"] == 3
+    with pytest.raises(MissionError, match="autopilot"):
+        parse_mission(small_text + "autopilot: inav\n")
+
+
+def test_plan_writes_the_missions_autopilot(small_text, tmp_path):
+    from uavcover.mission.plan import plan_mission
+
+    mission = parse_mission(small_text + "autopilot: ardupilot\n")
+    out = tmp_path / "out"
+    plan_mission(mission, out, provenance={"git_revision": "test"})
+    doc = json.loads((out / "scout-1.plan").read_text())
+    assert doc["mission"]["firmwareType"] == 3
+    assert "\tNaN\t" in (out / "scout-1.waypoints").read_text()  # the waypoints' yaw

@@ -38,6 +38,9 @@ from uavcover.mission.site import Site
 
 MAV_AUTOPILOT_PX4 = _mav.MAV_AUTOPILOT_PX4
 MAV_TYPE_QUADROTOR = _mav.MAV_TYPE_QUADROTOR
+#: A mission's `autopilot` -> the .plan's firmwareType (MAV_AUTOPILOT): QGroundControl
+#: reads it to offer that firmware's commands and conventions.
+FIRMWARE_TYPE = {"px4": MAV_AUTOPILOT_PX4, "ardupilot": _mav.MAV_AUTOPILOT_ARDUPILOTMEGA}
 _PLAIN_TO_INT = {v: k for k, v in PLAIN_FRAME_OF.items()}
 
 
@@ -55,6 +58,12 @@ def _param(v: float) -> float | None:
     return None if math.isnan(v) else v
 
 
+def _number(v: float) -> int | float:
+    """A whole number as an int: Mission Planner's .plan reader declares cruiseSpeed and
+    hoverSpeed as integers and refuses `8.0`; QGroundControl reads either."""
+    return int(v) if float(v).is_integer() else float(v)
+
+
 def plan_document(
     mission: VehicleMission,
     area: BaseGeometry,
@@ -62,11 +71,13 @@ def plan_document(
     speed_m_s: float,
     altitude_m: float,
     fence: Fence | None = None,
+    autopilot: str = "px4",
 ) -> dict[str, Any]:
     """The QGC .plan JSON object of one vehicle's mission.
 
     fence: the geofence to carry; default the mission fence around the area, the
     vehicle's home and every positional item (what `fly` uploads is built the same way).
+    autopilot: px4 or ardupilot, written as firmwareType (12 or 3).
     """
     if fence is None:
         points = [mission.home] + [
@@ -108,11 +119,11 @@ def plan_document(
         "groundStation": "uavcover",
         "mission": {
             "version": 2,
-            "firmwareType": MAV_AUTOPILOT_PX4,
+            "firmwareType": FIRMWARE_TYPE[autopilot],
             "vehicleType": MAV_TYPE_QUADROTOR,
             "globalPlanAltitudeMode": 1,
-            "cruiseSpeed": speed_m_s,
-            "hoverSpeed": speed_m_s,
+            "cruiseSpeed": _number(speed_m_s),
+            "hoverSpeed": _number(speed_m_s),
             "items": items,
             # AMSL of home is unknown to the planner: 0, altitudes are relative to home.
             "plannedHomePosition": [mission.home[0], mission.home[1], 0],
@@ -155,8 +166,20 @@ def read_plan(path: str | Path) -> tuple[list[MissionItem], tuple[float, float],
     return items, (float(home[0]), float(home[1])), doc.get("geoFence", {})
 
 
+def _wpl_param(v: float) -> str:
+    return "NaN" if math.isnan(v) else f"{v:.8f}"
+
+
 def waypoints_text(mission: VehicleMission) -> str:
-    """`QGC WPL 110` text: home at index 0, then every item (lat/lon in plain degrees)."""
+    """`QGC WPL 110` text: home at index 0, then every item (lat/lon in plain degrees).
+
+    A parameter the mission leaves unset (NaN: the yaw of takeoff and waypoints) is
+    written `NaN`, not 0. MAVLink reads a NaN yaw as "keep the yaw behaviour" (PX4: face
+    the next waypoint, MPC_YAW_MODE; ArduCopter ignores a waypoint's yaw and follows
+    WP_YAW_BEHAVIOR either way), while 0 on PX4 means "face north" at every waypoint.
+    MAVProxy and pymavlink read `NaN` as float NaN, Mission Planner and QGroundControl
+    parse it as a number (invariant culture / C locale).
+    """
     lines = ["QGC WPL 110"]
     home = (0, 1, 0, 16, 0.0, 0.0, 0.0, 0.0, mission.home[0], mission.home[1], 0.0, 1)
     rows = [home]
@@ -164,7 +187,7 @@ def waypoints_text(mission: VehicleMission) -> str:
         positional = it.frame in PLAIN_FRAME_OF
         lat = it.x / 1e7 if positional else 0.0
         lon = it.y / 1e7 if positional else 0.0
-        params = [0.0 if math.isnan(v) else v for v in (it.param1, it.param2, it.param3, it.param4)]
+        params = [it.param1, it.param2, it.param3, it.param4]
         rows.append(
             (
                 it.seq + 1,
@@ -187,10 +210,10 @@ def waypoints_text(mission: VehicleMission) -> str:
                     str(cur),
                     str(frame),
                     str(cmd),
-                    f"{p1:.8f}",
-                    f"{p2:.8f}",
-                    f"{p3:.8f}",
-                    f"{p4:.8f}",
+                    _wpl_param(p1),
+                    _wpl_param(p2),
+                    _wpl_param(p3),
+                    _wpl_param(p4),
                     f"{lat:.8f}",
                     f"{lon:.8f}",
                     f"{alt:.6f}",

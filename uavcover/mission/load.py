@@ -95,6 +95,8 @@ class Mission:
     min_altitude_m: float
     max_altitude_m: float
     max_items: int
+    autopilot: str = "px4"
+    """The vehicles' autopilot, px4 or ardupilot: what the mission files declare."""
 
 
 def load_mission(path: str | Path) -> Mission:
@@ -301,6 +303,7 @@ def _check(spec: MissionSpec, where: _Locator, base_dir: Path, text: str, path: 
         min_altitude_m=lim.min_altitude_m,
         max_altitude_m=lim.max_altitude_m,
         max_items=lim.max_items,
+        autopilot=spec.autopilot,
     )
 
 

@@ -8,7 +8,7 @@ loader, which knows where each polygon is in the file.
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, StrictStr
 
@@ -118,3 +118,4 @@ class MissionSpec(_Strict):
     factors: FactorsSpec = FactorsSpec()
     output: StrictStr | None = None
     limits: LimitsSpec = LimitsSpec()
+    autopilot: Literal["px4", "ardupilot"] = "px4"

@@ -43,8 +43,9 @@ def write_outputs(
     for name, run in runs.items():
         for m in run.missions:
             doc = plan_document(
-                m, mission.area, mission.no_fly, mission.speed_m_s, mission.altitude_m
-            )
+                m, mission.area, mission.no_fly, mission.speed_m_s, mission.altitude_m,
+                autopilot=mission.autopilot,
+            )  # fmt: skip
             plan_text = json.dumps(doc, indent=2, allow_nan=False)
             wp_text = waypoints_text(m)
             put(f"{name}/{m.vehicle_id}.plan", plan_text)
