@@ -92,3 +92,37 @@ def test_quick_reproduce_of_tables_1_and_4_and_resume(tmp_path) -> None:
 def test_reproduce_rejects_a_bad_table(tmp_path) -> None:
     result = runner.invoke(app, ["reproduce", "--table", "7", "--work", str(tmp_path)])
     assert result.exit_code == 2
+
+
+def _row(label: str, mean: float, completed: float, paper: float | None = None) -> dict:
+    return {
+        "table": 1, "label": label, "paper": paper, "completion_time_mean": mean,
+        "completion_time_std": 1.0, "coverage_mean": 1.0, "completed_fraction": completed,
+        "ratio_to_lb_mean": 2.0, "train_s": None,
+    }  # fmt: skip
+
+
+def _table1(emac_paper: tuple[float, float], frontier: float) -> list[dict]:
+    return [
+        _row("IQL", 40.0, 0.9),
+        _row("IAC (paper algorithm)", 95.0, 0.06),
+        _row("IAC (iac-ppo)", 28.0, 1.0),
+        _row("NRL", 23.0, 1.0),
+        _row("EMAC (paper algorithm)", *emac_paper),
+        _row("EMAC (shipped variant)", 18.0, 1.0),
+        _row("frontier (not in the paper)", frontier, 1.0),
+    ]
+
+
+def test_table1_conclusions_follow_the_numbers() -> None:
+    """The notes are computed: numbers on the other side flip each conclusion."""
+    from uavcover.learn.reproduce import Budget, report
+
+    slow = report(_table1((98.0, 0.02), frontier=13.0), Budget.quick(), "abc", "emac-ppo")
+    assert "neither learns within this budget" in slow
+    assert "EMAC / frontier = 1.38 (frontier finishes sooner)" in slow
+    assert "ordering EMAC < IAC < IQL holds" in slow
+    flipped = report(_table1((20.0, 0.95), frontier=25.0), Budget.quick(), "abc", "emac-ppo")
+    assert "only EMAC learns within this budget" in flipped and "neither" not in flipped
+    assert "EMAC / frontier = 0.72 (EMAC finishes sooner)" in flipped
+    assert "frontier finishes sooner" not in flipped

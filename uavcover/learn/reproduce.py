@@ -272,9 +272,24 @@ def report(results: list[dict[str, Any]], budget: Budget, commit: str, algo: str
     return "\n".join(lines)
 
 
+#: A trained policy "learns" within the budget when it covers the whole area in at least
+#: this fraction of the evaluation trials (an untrained one runs into the timeout).
+LEARNS_COMPLETED_FRACTION = 0.5
+
+
+def _who_learns(completed: dict[str, float]) -> str:
+    """Of two policies (name -> completed fraction), which learned, in words."""
+    yes = [name for name, c in completed.items() if c >= LEARNS_COMPLETED_FRACTION]
+    if not yes:
+        return "neither learns"
+    return "both learn" if len(yes) == len(completed) else f"only {yes[0]} learns"
+
+
 def _trend_notes(table: int, rs: list[dict[str, Any]]) -> list[str]:
-    """Where our trend agrees or differs with the paper's."""
+    """Where our trend agrees or differs with the paper's; every verdict is computed from
+    the rows' numbers."""
     by = {r["label"]: r["completion_time_mean"] for r in rs}
+    completed = {r["label"]: r["completed_fraction"] for r in rs}
     notes = []
     if table == 1 and {"IQL", "IAC (iac-ppo)", "NRL", "EMAC (shipped variant)"} <= set(by):
         e, iac, iql, nrl = (
@@ -290,14 +305,21 @@ def _trend_notes(table: int, rs: list[dict[str, Any]]) -> list[str]:
         )
         if {"EMAC (paper algorithm)", "IAC (paper algorithm)"} <= set(by):
             ep, ip = by["EMAC (paper algorithm)"], by["IAC (paper algorithm)"]
+            ce, ci = completed["EMAC (paper algorithm)"], completed["IAC (paper algorithm)"]
+            verdict = _who_learns({"EMAC": ce, "IAC": ci})
             notes.append(
-                f"With the paper's Monte-Carlo training EMAC {ep:.2f} and IAC {ip:.2f}: "
-                "neither learns within this budget (docs/learning.md says why)."
+                f"With the paper's Monte-Carlo training EMAC {ep:.2f} and IAC {ip:.2f} "
+                f"(area covered in {ce:.0%} and {ci:.0%} of the trials): {verdict} within "
+                f"this budget (learning = covering the area in at least "
+                f"{LEARNS_COMPLETED_FRACTION:.0%} of the trials; docs/learning.md)."
             )
         notes.append(f"EMAC / NRL = {e / nrl:.2f} (paper 0.80).")
         if "frontier (not in the paper)" in by:
             f = by["frontier (not in the paper)"]
-            notes.append(f"EMAC / frontier = {e / f:.2f} (frontier is the stronger heuristic).")
+            stronger = "frontier finishes sooner" if f < e else "EMAC finishes sooner"
+            if f == e:
+                stronger = "the two finish together"
+            notes.append(f"EMAC / frontier = {e / f:.2f} ({stronger}).")
     ordered = [r["completion_time_mean"] for r in rs]
     papers = [r["paper"] for r in rs]
     if table in (2, 3, 5) and len(rs) > 1 and None not in papers:
