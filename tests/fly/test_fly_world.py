@@ -108,8 +108,8 @@ def test_a_reactive_flight_above_the_altitude_limit_is_refused_at_load(tmp_path)
     assert not (tmp_path / "o").exists()
 
 
-def _api_flight(tmp_path: Path, at_s: float, fault, **options):
-    """Fly tiny.yaml reactively through the world with `fault(simulator)` at `at_s`."""
+def _api_flight(tmp_path: Path, at_s: float, fault, mode: str = "reactive", **options):
+    """Fly tiny.yaml through the world with `fault(simulator)` at `at_s` (flight s)."""
     mission = load_mission(TINY)
     cfg = flight_sim_config(
         2, *mission.home, 20.0, mission.wind_speed_m_s, mission.wind_from_deg,
@@ -135,17 +135,19 @@ def _api_flight(tmp_path: Path, at_s: float, fault, **options):
         try:
             result = fly(
                 mission, [e.url for e in sim.endpoints], tmp_path / "run",
-                FlyOptions(mode="reactive", planner="frontier", loss_timeout_s=1.5,
-                           land_timeout_s=180.0, **options),
+                FlyOptions(mode=mode, planner="frontier" if mode == "reactive" else None,
+                           loss_timeout_s=1.5, land_timeout_s=180.0, **options),
                 on_tick=tick,
             )  # fmt: skip
         finally:
             _AUDIT.clear()
         fences = [(v.fence, v.local_of) for v in sim.vehicles]
+        _LATCHED[:] = [set(v.failsafe_latched) for v in sim.vehicles]
     assert opened == [], f"the ground opened the world file ({opened})"
     return result, fences
 
 
+_LATCHED: list[set[str]] = []  # each vehicle's failsafes that fired, after the last flight
 #: Audit hooks of the running test (Python's hooks cannot be removed, so one dispatches).
 _AUDIT: list = []
 
@@ -185,3 +187,18 @@ def test_a_landed_vehicle_with_battery_to_spare_goes_up_again_and_fences_hold(tm
         assert len(fence.inclusion_polygons) == 1 and fence.contains(0.0, 0.0)
         assert all(fence.contains(*local_of(lat, lon)) for lon, lat in corners)
     assert math.isfinite(o["flight_s"])
+
+
+@pytest.mark.parametrize("mode", ["static", "reactive"])
+def test_a_vehicle_is_brought_home_before_its_reserve_is_spent(tmp_path, mode):
+    def small_batteries(sim: Simulator) -> None:
+        for v in sim.vehicles:  # 170 s of hover on a full pack: not enough for the field
+            v.params.set("SIM_BAT_FLT_S", 170.0)
+
+    result, _ = _api_flight(tmp_path, 0.0, small_batteries, mode=mode, time_limit_s=900.0)
+    events = [m["message"] for m in _log(str(result.log_path), "/log")]
+    assert any("home now to keep the 20 % reserve" in e for e in events), events
+    # the ground did it before the autopilot's low-battery failsafe (15 %) had to
+    assert not any("battery_low" in latched for latched in _LATCHED), _LATCHED
+    o = result.outcome()
+    assert o["losses"] == [] and o["flight_s"] < 800.0

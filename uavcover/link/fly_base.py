@@ -53,6 +53,12 @@ TICK_S = 0.02
 #: A vehicle whose last fix was this close to a sensed obstacle (metres) when it fell
 #: silent is reported as most likely lost to a collision.
 COLLISION_M = 4.0
+#: Battery (percent) a vehicle keeps for landing and the unforeseen: it is sent home when
+#: what is left, less the return's measured cost, would go below this.
+RESERVE_PCT = 20.0
+#: Seconds of flight in the air before the drain rate is trusted.
+DRAIN_WATCH_S = 20.0
+_RTL_ALT_M, _LAND_M_S = 30.0, 0.7  # PX4's defaults: RTL_RETURN_ALT, MPC_LAND_SPEED
 
 
 @dataclass(frozen=True)
@@ -101,6 +107,10 @@ class FlightVehicle:
     heading: tuple[int, int] = (0, 0)
     last_move_ms: int = 0
     last_move_pos: tuple[float, float] | None = None
+    returning: bool = False
+    """Sent home to keep its battery reserve (`Flight._check_reserve`)."""
+    battery0: tuple[float, float] | None = None
+    """(flight s, battery %) when it was first seen in the air: the drain is measured from it."""
 
 
 @dataclass
@@ -185,6 +195,8 @@ class Flight:
         self.links: list[Link] = []
         self.vehicles: list[FlightVehicle] = []
         self.discovery = Discovery(self.site)
+        self.newly_home: list[FlightVehicle] = []
+        """Vehicles sent home this tick to keep their battery reserve (a mode re-plans)."""
         self.fence: Fence | None = None
         self._obstacles_logged = (0, 0.0)  # (discovery version, ground time) last logged
 
@@ -409,6 +421,7 @@ class Flight:
             if flight_s >= self.options.time_limit_s:
                 self.result.end_reason = f"time limit ({self.options.time_limit_s:g} s)"
                 break
+            self.newly_home = self._check_reserve(alive)
             end = self.on_active(alive, newly)
             if end is not None:
                 self.result.end_reason = end
@@ -416,6 +429,62 @@ class Flight:
             time.sleep(TICK_S)
         self.log.stats(self.tracker, self._flight_s())
         self.log.coverage(self.tracker)
+
+    def drain_pct_s(self, v: FlightVehicle) -> float | None:
+        """`v`'s measured battery drain in the air (percent per flight second), or None
+        before DRAIN_WATCH_S of flight."""
+        f, pct = v.state.fix, v.state.battery_pct
+        if v.battery0 is None or f is None or v.boot0_ms is None or math.isnan(pct):
+            return None
+        t = (f.boot_ms - v.boot0_ms) / 1000.0
+        t0, pct0 = v.battery0
+        if t - t0 < DRAIN_WATCH_S or pct0 <= pct:
+            return None
+        return (pct0 - pct) / (t - t0)
+
+    def endurance_s(self, v: FlightVehicle) -> float | None:
+        """Flight seconds `v` has left above its reserve at the measured drain, or None."""
+        rate = self.drain_pct_s(v)
+        if rate is None:
+            return None
+        return max(0.0, (v.state.battery_pct - RESERVE_PCT) / rate)
+
+    def _check_reserve(self, alive: list[FlightVehicle]) -> list[FlightVehicle]:
+        """Send home every vehicle whose battery, less what the way home costs at its
+        measured drain, would fall below RESERVE_PCT (before the autopilot's own low-battery
+        failsafe, which would land it with nothing left to give). The vehicles sent."""
+        out = []
+        for v in alive:
+            f, pct = v.state.fix, v.state.battery_pct
+            if f is None or math.isnan(pct) or v.returning or not v.airborne:
+                continue
+            if v.battery0 is None and v.boot0_ms is not None:
+                v.battery0 = ((f.boot_ms - v.boot0_ms) / 1000.0, pct)
+            rate = self.drain_pct_s(v)
+            if rate is None:
+                continue
+            launch = self.mission.team[v.index].launch
+            # the way home: straight at cruise (a detour over free cells is at most a few
+            # cells longer; the 1.3 covers it and the wind), an RTL's climb to its return
+            # altitude (PX4's RTL_RETURN_ALT is 30 m by default) and the landing, slow near
+            # the ground (PX4's MPC_LAND_SPEED 0.7 m/s)
+            home_s = 1.3 * _dist_m((f.lat_deg, f.lon_deg), launch) / self.mission.speed_m_s
+            home_s += max(f.alt_rel_m, _RTL_ALT_M) / _LAND_M_S + 10.0
+            if pct - rate * home_s > RESERVE_PCT:
+                continue
+            v.returning, v.done = True, True
+            self.log.say(
+                f"{v.vehicle_id}: battery {pct:.0f} %, {rate * home_s:.0f} % to get home: "
+                f"home now to keep the {RESERVE_PCT:g} % reserve",
+                "warning",
+            )
+            try:
+                if not self._way_home(v):
+                    cmd.rtl(v.link, v.sysid)
+            except LinkError as err:
+                self._lose(v, str(err))
+            out.append(v)
+        return out
 
     def _log_obstacles(self, force: bool = False) -> None:
         """The sensed obstacles on /fly/obstacles when they changed (at most once a second)."""

@@ -116,7 +116,8 @@ class ReactiveFlight(Flight):
             self.log.say(f"{v.vehicle_id}: cannot be sent up again: {err}", "warning")
             v.done = True
             return
-        v.done, v.target, v.heading = False, None, (0, 0)
+        v.done, v.target, v.heading, v.returning = False, None, (0, 0), False
+        v.battery0 = None  # a new flight, a new drain measurement
         self._climbing.add(v.sysid)
         if v.state.fix is not None:  # waiting on the ground was no stall
             v.last_move_ms, v.last_move_pos = v.state.fix.boot_ms, None

@@ -38,7 +38,12 @@ from uavcover.link import commands as cmd
 from uavcover.link import mission as mc
 from uavcover.link.envstate import flight_env
 from uavcover.link.fly_base import Flight, FlightVehicle
-from uavcover.mission.items import MAV_CMD_NAV_WAYPOINT, VehicleMission, build_items
+from uavcover.mission.items import (
+    MAV_CMD_NAV_WAYPOINT,
+    VehicleMission,
+    build_items,
+    waypoint_track,
+)
 from uavcover.mission.plan import plan_mission
 from uavcover.mission.route import route_home
 from uavcover.mission.safety import check_missions
@@ -75,10 +80,16 @@ class StaticFlight(Flight):
                 self._replan(alive, f"sensed obstacle on the route of {ids}")
                 return None
         team = self._able(alive)
+        if self.newly_home and team and self._other_replans < self.options.max_replans:
+            self._other_replans += 1
+            ids = ", ".join(v.vehicle_id for v in self.newly_home)
+            self._replan(team, f"{ids} home for the battery reserve")
+            return None
         if not team:
             left = int(self.tracker.uncovered().sum())
             why = ", ".join(f"{v.vehicle_id} {v.state.battery_pct:.0f} %" for v in alive)
-            return f"every vehicle is down with {left} cells uncovered (battery: {why})"
+            where = "home or going home" if any(v.returning for v in alive) else "down"
+            return f"every vehicle is {where} with {left} cells uncovered (battery: {why})"
         all_done = all(v.done for v in alive)
         if newly_lost or all_done:
             if self._other_replans >= self.options.max_replans:
@@ -95,6 +106,8 @@ class StaticFlight(Flight):
         out = []
         for v in alive:
             pct = v.state.battery_pct
+            if v.returning and not v.state.on_ground:
+                continue  # on its way home for its reserve
             if not (v.done and v.state.on_ground) or math.isnan(pct) or pct >= RELAUNCH_MIN_PCT:
                 out.append(v)
         return out
@@ -145,6 +158,7 @@ class StaticFlight(Flight):
         )
         mc.set_current(v.link, v.sysid, mc.first_seq(autopilot), self.options.timeouts)
         if not v.state.armed:
+            v.battery0 = None  # a new flight, a new drain measurement
             cmd.arm_for_flight(v.link, v.sysid)
             self.log.say(f"{v.vehicle_id}: armed")
         cmd.start_mission(v.link, v.sysid)
@@ -188,8 +202,27 @@ class StaticFlight(Flight):
             return
         for v, m in zip(alive, missions, strict=True):
             v.items = m.items
+            v.returning = False
+        self._say_endurance(alive, missions)
         self.log.plans({name: missions})
         self._each(self._upload_and_start, alive)
+
+    def _say_endurance(self, team: list[FlightVehicle], missions: list[VehicleMission]) -> None:
+        """The plan accounts for endurance: each vehicle's share (its track at cruise) set
+        against its battery above the reserve at the measured drain; a share that does not
+        fit is said, and the reserve return and a re-plan will take over its rest."""
+        for v, m in zip(team, missions, strict=True):
+            e, n = self.site.frame.to_local(*waypoint_track(m).T)
+            share_s = float(np.sum(np.hypot(np.diff(e), np.diff(n)))) / self.mission.speed_m_s
+            left = self.endurance_s(v)
+            if left is None:
+                continue
+            fits = "fits" if share_s <= left else "does NOT fit (it returns early; re-planned)"
+            self.log.say(
+                f"{v.vehicle_id}: share {share_s:.0f} s of flight, battery "
+                f"{v.state.battery_pct:.0f} % = {left:.0f} s above the reserve: {fits}",
+                "info" if share_s <= left else "warning",
+            )
 
     def _replan_paths(self, alive: list[FlightVehicle]) -> tuple[str, Any]:
         """Plan the uncovered cells among `alive` with the flown planner; if its plan does
