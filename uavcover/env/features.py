@@ -1,0 +1,525 @@
+"""Planner-like features of each agent's nine actions, from what the agent knows (numba).
+
+A learned policy that reads only the paper's observation windows has to rediscover
+geodesic distance, and the earlier attempts to imitate `frontier` failed because the
+observation lacked what frontier decides on. These features give the policy, for each of
+its 9 actions, the quantities a frontier planner computes, so that it can learn *when* to
+decide differently (who goes where, the endgame, wind, stale knowledge). Everything is
+computed from the agent's own knowledge, never from the hidden map:
+
+- its map: the visit history it knows (`CoverageEnv.knowledge_map`: the team's coverage,
+  or under communication delay its own sensing plus the team's of d steps ago);
+  obstacles count only where they lie in known cells, outside the area or next to an
+  active agent (its action mask tells); unknown cells are assumed free, as in frontier;
+- its teammates where it knows them: now, or d steps ago under delay;
+- a frontier cell: a traversable known cell (or any traversable one, if no known cell
+  sees anything new) whose k x k footprint holds cells still to cover.
+
+Per view of the map (the team's, or under delay each agent's own) the kernel runs BFS
+(8-connected, no corner cutting, as the env moves) from every agent, recording for each
+cell which first moves start a shortest path to it; that gives every cell its nearest
+agent (a geodesic Voronoi split) and frontier's coordinated assignment on the same view
+(the best gain per step G / (V + 1) over the team, greedily, each chosen target claiming
+its footprint grown by one cell: `planners.frontier.assign_targets`), and one BFS from
+all frontier cells per sensor size. For action a with next cell c = p + delta_a it
+writes `FEATURES`:
+
+    gain           unseen needed cells in the agent's footprint at c, / k^2
+    d_any          D_all(c) - D_all(p), clipped to [-1, 1]: closer to the nearest frontier
+    util_own       frontier's utility G(t) / (k^2 (V(t) + 1)) of the best own frontier t
+                   that action a starts a shortest path to (V from the agent's cell)
+    util_own_rel   util_own / its best over the valid actions
+    assigned       1 if a starts a shortest path to the target the coordinated
+                   assignment gives this agent (what `frontier` would head for)
+    util_claim     as util_own, over every frontier, with the cells claimed by the
+                   teammates' assigned targets no longer counted as gain
+    util_claim_rel util_claim / its best over the valid actions
+    far_any        log(1 + D_all(c)) / 5, how far the nearest frontier is
+    mate           max(0, 1 - Chebyshev distance from c to the nearest teammate / k)
+    risk           the share of the move's two wind neighbours that are invalid moves
+    stay           1 for action 0
+
+and five per-agent scalars repeated on every action: the fraction still to cover (as the
+agent knows it), wind p, delay / 5, the fraction of the team still active, and the
+elapsed fraction of max_steps. Invalid actions get zeros (the mask removes them).
+
+The length `NUM_FEATURES` does not depend on the grid or the team, so one policy serves
+any area and team size.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from uavcover.env.actions import DELTAS, WIND_NEIGHBOURS
+
+FEATURES: tuple[str, ...] = (
+    "gain",
+    "d_any",
+    "util_own",
+    "util_own_rel",
+    "assigned",
+    "util_claim",
+    "util_claim_rel",
+    "far_any",
+    "mate",
+    "risk",
+    "stay",
+    "todo",
+    "wind",
+    "delay",
+    "alive",
+    "time",
+)
+NUM_FEATURES = len(FEATURES)
+_UNREACHED = 1 << 20
+#: action index of each (d_row + 1, d_col + 1)
+_ACT_OF = np.zeros((3, 3), np.int64)
+for _a, (_dr, _dc) in enumerate(DELTAS):
+    _ACT_OF[_dr + 1, _dc + 1] = _a
+
+
+@njit(cache=True, nogil=True)
+def _bfs(trav, sources, dist, queue):
+    """Multi-source BFS on an (H, W) traversable map; dist (H, W) int32 filled in place."""
+    h, w = trav.shape
+    head = 0
+    tail = 0
+    for r in range(h):
+        for c in range(w):
+            if sources[r, c]:
+                dist[r, c] = 0
+                queue[tail] = r * w + c
+                tail += 1
+            else:
+                dist[r, c] = _UNREACHED
+    while head < tail:
+        cell = queue[head]
+        head += 1
+        r = cell // w
+        c = cell - r * w
+        nd = dist[r, c] + 1
+        for dr in range(-1, 2):
+            rr = r + dr
+            if rr < 0 or rr >= h:
+                continue
+            for dc in range(-1, 2):
+                if dr == 0 and dc == 0:
+                    continue
+                cc = c + dc
+                if cc < 0 or cc >= w:
+                    continue
+                if not trav[rr, cc] or dist[rr, cc] <= nd:
+                    continue
+                if dr != 0 and dc != 0 and (not trav[rr, c] or not trav[r, cc]):
+                    continue
+                dist[rr, cc] = nd
+                queue[tail] = rr * w + cc
+                tail += 1
+
+
+@njit(cache=True, nogil=True)
+def _first_moves(trav, pr, pc, act_of, dist, first, queue):
+    """BFS from (pr, pc) that also records, per cell, the bit set of first moves (action
+    indices) that start some shortest path to it: bit a of first[c] is set iff moving by
+    action a is optimal for reaching c. dist, first (H, W) filled in place."""
+    h, w = trav.shape
+    for r in range(h):
+        for c in range(w):
+            dist[r, c] = _UNREACHED
+            first[r, c] = 0
+    dist[pr, pc] = 0
+    queue[0] = pr * w + pc
+    head = 0
+    tail = 1
+    while head < tail:
+        cell = queue[head]
+        head += 1
+        r = cell // w
+        c = cell - r * w
+        nd = dist[r, c] + 1
+        for dr in range(-1, 2):
+            rr = r + dr
+            if rr < 0 or rr >= h:
+                continue
+            for dc in range(-1, 2):
+                if dr == 0 and dc == 0:
+                    continue
+                cc = c + dc
+                if cc < 0 or cc >= w:
+                    continue
+                if not trav[rr, cc] or dist[rr, cc] < nd:
+                    continue
+                if dr != 0 and dc != 0 and (not trav[rr, c] or not trav[r, cc]):
+                    continue
+                bits = first[r, c] if nd > 1 else (1 << act_of[dr + 1, dc + 1])
+                if dist[rr, cc] == nd:
+                    first[rr, cc] |= bits
+                    continue
+                dist[rr, cc] = nd
+                first[rr, cc] = bits
+                queue[tail] = rr * w + cc
+                tail += 1
+
+
+@njit(cache=True, nogil=True)
+def _box_gains(unseen_map, h, w, q, integral, gain):
+    """gain[r, c] = cells of unseen_map (H, W) bool in the (2q+1)^2 window at (r, c)."""
+    for r in range(h):
+        run = 0
+        for c in range(w):
+            if unseen_map[r, c]:
+                run += 1
+            integral[r + 1, c + 1] = integral[r, c + 1] + run
+    for r in range(h):
+        r0 = max(r - q, 0)
+        r1 = min(r + q + 1, h)
+        for c in range(w):
+            c0 = max(c - q, 0)
+            c1 = min(c + q + 1, w)
+            gain[r, c] = integral[r1, c1] - integral[r0, c1] - integral[r1, c0] + integral[r0, c0]
+
+
+@njit(cache=True, nogil=True)
+def _best_by_move(cand, gain, dist, first, k, keep, util):
+    """util[a] = max G(t) / (k^2 (V(t) + 1)) over cells t with cand & keep that action a
+    starts a shortest path to (a = 0: the agent's own cell)."""
+    h, w = cand.shape
+    util[:] = 0.0
+    for r in range(h):
+        for c in range(w):
+            if not cand[r, c] or not keep[r, c] or dist[r, c] >= _UNREACHED or gain[r, c] <= 0:
+                continue
+            ratio = gain[r, c] / (k * k * (dist[r, c] + 1.0))
+            if dist[r, c] == 0:
+                if ratio > util[0]:
+                    util[0] = ratio
+                continue
+            bits = first[r, c]
+            for a in range(1, 9):
+                if bits & (1 << a) and ratio > util[a]:
+                    util[a] = ratio
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _fill(
+    known,
+    needed,
+    blocked,
+    area,
+    pos,
+    view_pos,
+    view_live,
+    live,
+    ks,
+    deltas,
+    act_of,
+    mask,
+    scalars,
+    shared,
+    out,
+):
+    """The features of every live agent of every environment (see the module docstring).
+
+    known: (E, n, H, W) each agent's map of cells needing nothing more; needed, blocked,
+    area: (E, H, W); pos: (E, n, 2); view_pos (E, n, n, 2) and view_live (E, n, n): agent
+    i's knowledge of agent q; live (E, n); ks (n,); deltas (9, 2); act_of (3, 3);
+    mask (E, n, 9); scalars (E, n, 5); shared: every agent has the same view (no delay),
+    so the map, the BFS and the assignment are computed once per environment; out
+    (E, n, 9, F) float32, zeroed by the caller.
+    """
+    e_len, n, h, w = known.shape
+    cap = 4 * (h + w)
+    for e in prange(e_len):
+        trav = np.empty((h, w), np.bool_)
+        kn = np.empty((h, w), np.bool_)
+        unseen = np.empty((h, w), np.bool_)
+        integral = np.zeros((h + 1, w + 1), np.int32)
+        gain = np.empty((h, w), np.int32)
+        gain2 = np.empty((h, w), np.int32)
+        src = np.empty((h, w), np.bool_)
+        cand = np.empty((h, w), np.bool_)
+        keep = np.empty((h, w), np.bool_)
+        claimed = np.empty((h, w), np.bool_)
+        taken = np.empty((h, w), np.bool_)
+        d_all = np.empty((h, w), np.int32)
+        d_ag = np.empty((n, h, w), np.int32)
+        g_base = np.empty((n, h, w), np.int32)
+        g_claim = np.empty((n, h, w), np.int32)
+        first = np.empty((n, h, w), np.int32)
+        owner = np.empty((h, w), np.int32)
+        util_own = np.empty(9, np.float64)
+        util_claim = np.empty(9, np.float64)
+        queue = np.empty(h * w + 16, np.int64)
+        team = np.empty((n, 2), np.int64)
+        target = np.empty((n, 2), np.int64)
+        todo = np.empty(n, np.bool_)
+        views = 1 if shared else n
+        for v in range(views):
+            viewer = 0 if shared else v
+            any_live = False
+            for j in range(n):
+                if live[e, j] and (shared or j == v):
+                    any_live = True
+            if not any_live:
+                continue
+            for j in range(n):
+                if view_live[e, viewer, j]:
+                    team[j, 0] = view_pos[e, viewer, j, 0]
+                    team[j, 1] = view_pos[e, viewer, j, 1]
+                else:
+                    team[j, 0] = -1
+                    team[j, 1] = -1
+            # the viewer's map: unknown cells are assumed free
+            for r in range(h):
+                for c in range(w):
+                    kn[r, c] = known[e, viewer, r, c] or not needed[e, r, c]
+                    unseen[r, c] = not kn[r, c]
+                    trav[r, c] = not (blocked[e, r, c] and (kn[r, c] or not area[e, r, c]))
+            for j in range(n):  # obstacles next to an active agent are known (its mask)
+                if team[j, 0] < 0:
+                    continue
+                for dr in range(-1, 2):
+                    for dc in range(-1, 2):
+                        rr = team[j, 0] + dr
+                        cc = team[j, 1] + dc
+                        if 0 <= rr < h and 0 <= cc < w and blocked[e, rr, cc]:
+                            trav[rr, cc] = False
+            total = 0
+            for r in range(h):
+                for c in range(w):
+                    if unseen[r, c]:
+                        total += 1
+            # every agent's distances and optimal first moves; Voronoi owner of each cell
+            for r in range(h):
+                for c in range(w):
+                    owner[r, c] = -1
+            for j in range(n):
+                if team[j, 0] < 0:
+                    continue
+                _first_moves(trav, team[j, 0], team[j, 1], act_of, d_ag[j], first[j], queue)
+                for r in range(h):
+                    for c in range(w):
+                        if d_ag[j, r, c] < _UNREACHED and (
+                            owner[r, c] < 0 or d_ag[j, r, c] < d_ag[owner[r, c], r, c]
+                        ):
+                            owner[r, c] = j
+            # frontier's coordinated assignment (gain per step, greedy over the team, a
+            # chosen target claims its footprint grown by one cell), on this view
+            for j in range(n):
+                target[j, 0] = team[j, 0]
+                target[j, 1] = team[j, 1]
+                todo[j] = team[j, 0] >= 0
+            claimed[:, :] = False
+            taken[:, :] = False
+            # per agent the gain of its sensor size, before and after this round's claims
+            # (agents of one size share them: computed once per size)
+            for j in range(n):
+                same = -1
+                for j2 in range(j):
+                    if ks[j2] == ks[j]:
+                        same = j2
+                        break
+                if same >= 0:
+                    g_base[j] = g_base[same]
+                else:
+                    _box_gains(unseen, h, w, ks[j] // 2, integral, g_base[j])
+            for _round in range(n):
+                for r in range(h):
+                    for c in range(w):
+                        src[r, c] = unseen[r, c] and not claimed[r, c]
+                done_k = np.zeros(n, np.bool_)
+                for j in range(n):
+                    if not todo[j] or done_k[j]:
+                        continue
+                    _box_gains(src, h, w, ks[j] // 2, integral, g_claim[j])
+                    for j2 in range(j + 1, n):
+                        if ks[j2] == ks[j]:
+                            g_claim[j2] = g_claim[j]
+                            done_k[j2] = True
+                best_s = -np.inf
+                best_j = -1
+                best_r = 0
+                best_c = 0
+                for j in range(n):
+                    if not todo[j]:
+                        continue
+                    gj = g_base[j]
+                    g2 = g_claim[j]
+                    dj = d_ag[j]
+                    for r in range(h):
+                        for c in range(w):
+                            if taken[r, c] or not trav[r, c] or dj[r, c] >= _UNREACHED:
+                                continue
+                            if gj[r, c] <= 0 or not kn[r, c]:
+                                continue
+                            if g2[r, c] > 0:
+                                sc = g2[r, c] / (dj[r, c] + 1.0)
+                            else:
+                                sc = -1e6 + gj[r, c] - dj[r, c]
+                            if sc > best_s:
+                                best_s = sc
+                                best_j = j
+                                best_r = r
+                                best_c = c
+                if best_j < 0:
+                    break
+                target[best_j, 0] = best_r
+                target[best_j, 1] = best_c
+                todo[best_j] = False
+                taken[best_r, best_c] = True
+                reach = ks[best_j] // 2 + 1
+                for r in range(max(best_r - reach, 0), min(best_r + reach + 1, h)):
+                    for c in range(max(best_c - reach, 0), min(best_c + reach + 1, w)):
+                        claimed[r, c] = True
+            last_k = -1
+            for i in range(n):
+                if not live[e, i] or not (shared or i == v):
+                    continue
+                k = ks[i]
+                q = k // 2
+                if k != last_k:  # gains and the nearest-frontier field depend on k only
+                    last_k = k
+                    _box_gains(unseen, h, w, q, integral, gain)
+                    any_known = False
+                    for r in range(h):
+                        for c in range(w):
+                            cand[r, c] = trav[r, c] and gain[r, c] > 0 and owner[r, c] >= 0
+                            if cand[r, c] and kn[r, c]:
+                                any_known = True
+                    if any_known:  # frontier cells are known ones, unless none sees anything
+                        for r in range(h):
+                            for c in range(w):
+                                if not kn[r, c]:
+                                    cand[r, c] = False
+                    _bfs(trav, cand, d_all, queue)
+                for r in range(h):
+                    for c in range(w):
+                        src[r, c] = cand[r, c] and owner[r, c] == i
+                        keep[r, c] = True
+                _best_by_move(cand, gain, d_ag[i], first[i], k, src, util_own)
+                # the others' claims: unseen cells outside the footprints (grown by one)
+                # of the targets the assignment gave my teammates
+                for r in range(h):
+                    for c in range(w):
+                        claimed[r, c] = False
+                for j in range(n):
+                    if j == i or team[j, 0] < 0:
+                        continue
+                    reach = ks[j] // 2 + 1
+                    tr = target[j, 0]
+                    tc = target[j, 1]
+                    for r in range(max(tr - reach, 0), min(tr + reach + 1, h)):
+                        for c in range(max(tc - reach, 0), min(tc + reach + 1, w)):
+                            claimed[r, c] = True
+                for r in range(h):
+                    for c in range(w):
+                        src[r, c] = unseen[r, c] and not claimed[r, c]
+                _box_gains(src, h, w, q, integral, gain2)
+                _best_by_move(cand, gain2, d_ag[i], first[i], k, keep, util_claim)
+                pr = pos[e, i, 0]
+                pc = pos[e, i, 1]
+                base_all = min(d_all[pr, pc], cap)
+                top_own = 0.0
+                top_claim = 0.0
+                for a in range(9):
+                    if mask[e, i, a]:
+                        top_own = max(top_own, util_own[a])
+                        top_claim = max(top_claim, util_claim[a])
+                tr = target[i, 0]
+                tc = target[i, 1]
+                to_target = first[i, tr, tc]
+                for a in range(9):
+                    if not mask[e, i, a]:
+                        continue
+                    r = pr + deltas[a, 0]
+                    c = pc + deltas[a, 1]
+                    if r < 0 or r >= h or c < 0 or c >= w:
+                        continue
+                    f = out[e, i, a]
+                    f[0] = gain[r, c] / (k * k)
+                    da = min(d_all[r, c], cap)
+                    f[1] = max(-1.0, min(1.0, da - base_all))
+                    f[2] = util_own[a]
+                    f[3] = util_own[a] / top_own if top_own > 0 else 0.0
+                    if a == 0:
+                        f[4] = 1.0 if (tr == pr and tc == pc) else 0.0
+                    else:
+                        f[4] = 1.0 if to_target & (1 << a) else 0.0
+                    f[5] = util_claim[a]
+                    f[6] = util_claim[a] / top_claim if top_claim > 0 else 0.0
+                    f[7] = np.log1p(da) / 5.0
+                    cheb = 1 << 20
+                    for j in range(n):
+                        if j != i and team[j, 0] >= 0:
+                            dd = max(abs(team[j, 0] - r), abs(team[j, 1] - c))
+                            if dd < cheb:
+                                cheb = dd
+                    f[8] = max(0.0, 1.0 - cheb / k)
+                    f[10] = 1.0 if a == 0 else 0.0
+                    f[11] = total / max(1.0, scalars[e, i, 0])
+                    for s in range(1, 5):
+                        f[11 + s] = scalars[e, i, s]
+
+
+def action_features(env) -> np.ndarray:
+    """(E, n, 9, NUM_FEATURES) float32: every agent's per-action features (module doc).
+
+    Rows of inactive agents and of masked actions are zero.
+    """
+    cfg = env.config
+    e, n = env.num_envs, env.n
+    known = env.knowledge_map()
+    needed = env.needed_map()
+    blocked = env.blocked_map()
+    area = env.instances.area
+    live = env.active & ~env.done[:, None]
+    pos = env.pos.astype(np.int64)
+    if cfg.comm_delay > 0:
+        t_seen = max(env.t - cfg.comm_delay, 0)
+        past = env.trail[:, t_seen].astype(np.int64)
+        past_live = env.trail_active[:, t_seen] & env.active
+        view_pos = np.repeat(past[:, None], n, axis=1)
+        view_live = np.repeat(past_live[:, None], n, axis=1)
+        idx = np.arange(n)
+        view_pos[:, idx, idx] = pos
+        view_live[:, idx, idx] = live
+    else:
+        view_pos = np.broadcast_to(pos[:, None], (e, n, n, 2)).copy()
+        view_live = np.broadcast_to(live[:, None], (e, n, n)).copy()
+    mask = env.action_mask()
+    scalars = np.empty((e, n, 5), np.float32)
+    scalars[..., 0] = np.maximum(env.needed_total, 1)[:, None]
+    scalars[..., 1] = cfg.wind
+    scalars[..., 2] = cfg.comm_delay / 5.0
+    scalars[..., 3] = (live.sum(axis=1) / n)[:, None]
+    scalars[..., 4] = env.t / cfg.max_steps
+    out = np.zeros((e, n, 9, NUM_FEATURES), np.float32)
+    _fill(
+        np.ascontiguousarray(known),
+        np.ascontiguousarray(needed),
+        np.ascontiguousarray(blocked),
+        np.ascontiguousarray(area),
+        pos,
+        view_pos,
+        view_live,
+        live,
+        env.sensor_k,
+        DELTAS,
+        _ACT_OF,
+        mask,
+        scalars,
+        cfg.comm_delay == 0,
+        out,
+    )
+    # wind risk: the share of the move's two gust directions that are invalid moves
+    bad = ~mask
+    risk = 0.5 * (
+        np.take_along_axis(bad, np.broadcast_to(WIND_NEIGHBOURS[:, 0], mask.shape), axis=2)
+        .astype(np.float32)
+        + np.take_along_axis(bad, np.broadcast_to(WIND_NEIGHBOURS[:, 1], mask.shape), axis=2)
+    )
+    risk[..., 0] = 0.0
+    out[..., 9] = np.where(mask, risk, 0.0)
+    return out
