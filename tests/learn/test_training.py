@@ -31,7 +31,19 @@ def _random_coverage() -> float:
 
 RUNS = {
     "emac": lambda: emac.train(emac.EmacConfig(episodes=2880, envs=16, seed=0, **TINY)),
-    "emac-ppo": lambda: emac.train(emac.EmacConfig.ppo(episodes=640, envs=32, seed=0, **TINY)),
+    # emac-ppo's learning machinery on the observation alone (the per-action features make
+    # even the untrained actor head for frontier: `test_feature_policy_learns`)
+    "emac-ppo": lambda: emac.train(
+        emac.EmacConfig.ppo(
+            episodes=640,
+            envs=32,
+            seed=0,
+            action_features=False,
+            imitation_coef=0.0,
+            pooled_critic=False,
+            **TINY,
+        )
+    ),
     "iac": lambda: iac.train(iac.IacConfig(episodes=1920, envs=16, lr=1e-3, seed=0, **TINY)),
     "iac-ppo": lambda: iac.train(iac.IacConfig.ppo(episodes=640, envs=32, seed=0, **TINY)),
     "iql": lambda: iql.train(iql.IqlConfig(episodes=320, envs=32, seed=0, **TINY)),
@@ -46,6 +58,16 @@ def test_smoke_training_beats_random_and_the_untrained_policy(algo: str) -> None
     assert last["eval_coverage"] > first["eval_coverage"] + 0.1, result.curve.rows
     assert last["eval_coverage"] > _random_coverage(), result.curve.rows
     assert result.agent_steps > 0 and result.episodes >= 320
+
+
+def test_feature_policy_learns() -> None:
+    """The shipped recipe (per-action features, imitation warm start, pooled critic): its
+    greedy completion time falls well below the untrained actor's, with full coverage."""
+    result = emac.train(emac.EmacConfig.ppo(episodes=640, envs=32, seed=0, **TINY))
+    first, last = result.curve.rows[0], result.curve.rows[-1]
+    assert last["eval_coverage"] == 1.0, result.curve.rows
+    assert last["eval_completion"] < first["eval_completion"] - 1.0, result.curve.rows
+    assert last["eval_coverage"] > _random_coverage(), result.curve.rows
 
 
 def test_training_is_seeded() -> None:

@@ -19,6 +19,7 @@ import torch
 
 from uavcover.env.config import RewardWeights, TaskConfig
 from uavcover.env.core import CoverageEnv
+from uavcover.env.features import NUM_FEATURES, action_features
 from uavcover.env.rollout import run_episodes
 from uavcover.env.teammates import teammate_dim, teammate_view
 from uavcover.errors import ConfigError
@@ -55,6 +56,10 @@ class RunSettings:
     teammates: bool = False
     """the policy also sees where its teammates are (`uavcover.env.teammates`; not in the
     paper, whose agents see each other only through the shared visit history)"""
+    action_features: bool = False
+    """the policy also reads planner features of each of its 9 actions (geodesic distance
+    to frontiers, its own Voronoi share, gains, teammates, wind risk:
+    `uavcover.env.features`); not in the paper"""
     # budget
     episodes: int = 15_000
     """training episodes (the paper trains 15,000)"""
@@ -65,7 +70,10 @@ class RunSettings:
     time_limit_s: float | None = None
     """stop after this much wall time (None: run all episodes)"""
     torch_threads: int = 1
-    """torch CPU threads: 1, since the networks are small and the env shares the cores"""
+    """torch CPU threads while collecting episodes: 1, since the networks are small and the
+    env's compiled kernels use the cores"""
+    update_threads: int = 1
+    """torch CPU threads during the update (the env is idle then; the ppo presets use 2)"""
     # evaluation during training (the paper: every 100 episodes, 40 greedy episodes)
     eval_every: int = 100
     """episodes between greedy evaluations"""
@@ -199,30 +207,96 @@ class Batch:
         return int(self.valid.sum())
 
 
+#: The key of the action features in a policy's input dict (the other keys are sensor
+#: sizes k >= 1): (E, n, 9, NUM_FEATURES) in agent order.
+FEATURES_KEY = -1
+
+
 def policy_obs_dims(env: CoverageEnv, teammates: bool) -> dict[int, int]:
     """k -> length of a policy input vector (`policy_obs`)."""
     extra = teammate_dim(env.config.near_field, env.config.far_field) if teammates else 0
     return {g.k: g.obs_dim + extra for g in env.groups}
 
 
-def policy_obs(env: CoverageEnv, teammates: bool) -> dict[int, np.ndarray]:
+def policy_obs(
+    env: CoverageEnv, teammates: bool, features: bool = False
+) -> dict[int, np.ndarray]:
     """What a learned policy reads: k -> (E, n_k, L_k) float32, the env's observations,
-    followed by each agent's teammate view when `teammates`."""
-    if not teammates:
-        return env.obs
-    view = teammate_view(env)
-    return {g.k: np.concatenate([env.obs[g.k], view[:, g.agents]], axis=-1) for g in env.groups}
+    followed by each agent's teammate view when `teammates`; with `features`, also
+    FEATURES_KEY -> (E, n, 9, F) action features (`uavcover.env.features`)."""
+    if teammates:
+        view = teammate_view(env)
+        out = {
+            g.k: np.concatenate([env.obs[g.k], view[:, g.agents]], axis=-1) for g in env.groups
+        }
+    else:
+        out = dict(env.obs)
+    if features:
+        out[FEATURES_KEY] = action_features(env)
+    return out
+
+
+def pooled_state(env: CoverageEnv, m: int = 8) -> np.ndarray:
+    """A centralized critic's view of the whole state whatever the grid, (E, 3 m^2 + 3).
+
+    The state maps (needs nothing more, blocked, agents) averaged over m x m adaptive
+    bins of the grid, then the elapsed fraction of max_steps, the fraction still to
+    cover and the fraction of the team still active.
+    """
+    e, h, w = env.num_envs, env.h, env.w
+    full = env.state()
+    maps = full[:, :-1].reshape(e, 3, h, w)
+    integral = np.zeros((e, 3, h + 1, w + 1), np.float32)
+    integral[:, :, 1:, 1:] = maps.cumsum(axis=2).cumsum(axis=3)
+    r0, r1 = _bins(h, m)
+    c0, c1 = _bins(w, m)
+    box = (
+        integral[:, :, r1[:, None], c1[None, :]]
+        - integral[:, :, r0[:, None], c1[None, :]]
+        - integral[:, :, r1[:, None], c0[None, :]]
+        + integral[:, :, r0[:, None], c0[None, :]]
+    )
+    box /= ((r1 - r0)[:, None] * (c1 - c0)[None, :]).astype(np.float32)
+    out = np.empty((e, 3 * m * m + 3), np.float32)
+    out[:, : 3 * m * m] = box.reshape(e, -1)
+    out[:, -3] = full[:, -1]
+    out[:, -2] = env.remaining / np.maximum(env.needed_total, 1)
+    out[:, -1] = env.active.sum(axis=1) / env.n
+    return out
+
+
+def pooled_cell(env: CoverageEnv, m: int = 8) -> np.ndarray:
+    """(E, n) int64: the m x m bin (row * m + col) of each agent's cell (`pooled_state`)."""
+    _, r1 = _bins(env.h, m)
+    _, c1 = _bins(env.w, m)
+    row = np.searchsorted(r1, env.pos[..., 0], side="right")
+    col = np.searchsorted(c1, env.pos[..., 1], side="right")
+    return np.minimum(row, m - 1) * m + np.minimum(col, m - 1)
+
+
+def _bins(length: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Adaptive-pooling bin edges [lo, hi) of a length into m bins (never empty)."""
+    a = np.arange(m)
+    return (a * length) // m, -((-(a + 1) * length) // m)
 
 
 class Rollout:
     """Runs E training environments and stores their episodes (storage allocated once)."""
 
     def __init__(
-        self, task: TaskConfig, envs: int, with_state: bool, teammates: bool = False
+        self,
+        task: TaskConfig,
+        envs: int,
+        with_state: bool,
+        teammates: bool = False,
+        features: bool = False,
+        pooled: bool = False,
     ) -> None:
         self.env = CoverageEnv(task, envs)
         self.task = task
         self.teammates = teammates
+        self.features = features
+        self.pooled = pooled
         t, e, n = task.max_steps, envs, task.agents
         self.groups = [(g.k, g.agents) for g in self.env.groups]
         self.obs_dims = policy_obs_dims(self.env, teammates)
@@ -230,13 +304,16 @@ class Rollout:
             g.k: np.zeros((t, e, len(g.agents), self.obs_dims[g.k]), np.float32)
             for g in self.env.groups
         }
+        if features:
+            self.obs[FEATURES_KEY] = np.zeros((t, e, n, 9, NUM_FEATURES), np.float32)
         self.mask = np.zeros((t, e, n, 9), bool)
         self.actions = np.zeros((t, e, n), np.int64)
         self.logp = np.zeros((t, e, n), np.float32)
         self.rewards = np.zeros((t, e, n), np.float32)
         self.valid = np.zeros((t, e, n), bool)
         self.with_state = with_state
-        self.state = np.zeros((t, e, self.env.state_dim if with_state else 0), np.float32)
+        state_dim = (3 * 64 + 3 if pooled else self.env.state_dim) if with_state else 0
+        self.state = np.zeros((t, e, state_dim), np.float32)
         self.pos_flat = np.zeros((t, e, n), np.int64)
         self.episode_done = np.zeros((t, e), bool)
 
@@ -251,13 +328,16 @@ class Rollout:
             t = steps
             live = env.active & ~env.done[:, None]
             mask = moves_first(env.action_mask())
-            obs = policy_obs(env, self.teammates)
+            obs = policy_obs(env, self.teammates, self.features)
             for k, arr in obs.items():
                 self.obs[k][t] = arr
             self.mask[t] = mask
             if self.with_state:
-                self.state[t] = env.state()
-            self.pos_flat[t] = env.pos[..., 0] * env.w + env.pos[..., 1]
+                self.state[t] = pooled_state(env) if self.pooled else env.state()
+            if self.pooled:
+                self.pos_flat[t] = pooled_cell(env)
+            else:
+                self.pos_flat[t] = env.pos[..., 0] * env.w + env.pos[..., 1]
             with torch.no_grad():
                 obs_t = {k: torch.from_numpy(v) for k, v in obs.items()}
                 a, logp, _ = act(obs_t, torch.from_numpy(mask), False)
@@ -346,7 +426,12 @@ class RunningNorm:
 
 
 def greedy_evaluation(
-    act: ActFn, task: TaskConfig, episodes: int, seed: int, teammates: bool = False
+    act: ActFn,
+    task: TaskConfig,
+    episodes: int,
+    seed: int,
+    teammates: bool = False,
+    features: bool = False,
 ) -> tuple[float, float]:
     """Mean completion time and coverage of `episodes` greedy episodes under the paper's
     evaluation rule (collisions deactivate), seeds seed..seed+episodes-1, with the
@@ -355,7 +440,7 @@ def greedy_evaluation(
     env = CoverageEnv(eval_task, episodes)
 
     def policy(e: CoverageEnv) -> np.ndarray:
-        obs = {k: torch.from_numpy(v) for k, v in policy_obs(e, teammates).items()}
+        obs = {k: torch.from_numpy(v) for k, v in policy_obs(e, teammates, features).items()}
         with torch.no_grad():
             _, _, scores = act(obs, torch.from_numpy(moves_first(e.action_mask())), True)
         return shielded_actions(e, scores)
@@ -379,7 +464,12 @@ class Curve:
         completion time and coverage of config.eval_episodes episodes on seeds EVAL_SEED..
         (disjoint from the training seeds), the same seeds every time."""
         comp, cov = greedy_evaluation(
-            act, task, config.eval_episodes, seed=EVAL_SEED, teammates=config.teammates
+            act,
+            task,
+            config.eval_episodes,
+            seed=EVAL_SEED,
+            teammates=config.teammates,
+            features=config.action_features,
         )
         self.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
 

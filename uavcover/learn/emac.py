@@ -26,7 +26,10 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from uavcover.env.config import RewardWeights
+from uavcover.env.features import FEATURES, NUM_FEATURES
 from uavcover.learn.common import (
+    FEATURES_KEY,
     PPO_TRAINING,
     ActFn,
     ActorCriticSettings,
@@ -42,6 +45,7 @@ from uavcover.learn.common import (
     start_run,
 )
 from uavcover.learn.networks import (
+    NEG_INF,
     Critic,
     EmacActor,
     choose_actions,
@@ -49,6 +53,9 @@ from uavcover.learn.networks import (
     scatter_groups,
 )
 from uavcover.learn.triplet import sample_triplets, triplet_loss
+
+#: index of the `assigned` action feature (the imitation target)
+ASSIGNED = FEATURES.index("assigned")
 
 
 @dataclass(frozen=True)
@@ -58,6 +65,9 @@ class EmacConfig(ActorCriticSettings):
 
     agent_state: bool = False
     """critic input = global state + own-position map (the ppo preset turns it on)"""
+    pooled_critic: bool = False
+    """the critic reads the state pooled to 8 x 8 bins (`common.pooled_state`) and the
+    agent's bin instead of the full H x W maps: the same network for every grid size"""
     # networks
     embed_dim: int = 64
     """length d of the embedding every sensor type maps to"""
@@ -68,6 +78,12 @@ class EmacConfig(ActorCriticSettings):
     far_flags: bool = False
     """the embeddings also read one flag per far-field bin: "still holds a cell to cover"
     (derived from the observation; `networks.EmacActor`). False: the paper's input"""
+    imitation_coef: float = 0.0
+    """weight of a warm-start imitation loss: -log of the probability the actor gives the
+    moves toward the target frontier's coordinated assignment picks for the agent (the
+    `assigned` action feature); needs action_features. 0: none"""
+    imitation_episodes: int = 0
+    """the imitation weight decays linearly to 0 over this many episodes"""
     # triplet loss (Sermanet et al. 2018 defaults where the paper is silent)
     triplet_coef: float = 0.01
     """weight of the triplet loss in the total loss"""
@@ -83,7 +99,18 @@ class EmacConfig(ActorCriticSettings):
     @staticmethod
     def ppo(**changes: Any) -> EmacConfig:
         """The emac-ppo preset (its settings are the ones this returns)."""
-        base = dict(PPO_TRAINING, far_flags=True, teammates=True, agent_state=True)
+        base = dict(
+            PPO_TRAINING,
+            far_flags=True,
+            teammates=True,
+            agent_state=True,
+            action_features=True,
+            pooled_critic=True,
+            imitation_coef=1.0,
+            imitation_episodes=4096,
+            envs=256,
+            rewards=RewardWeights(step_cost=0.05),
+        )
         return EmacConfig(**{**base, **changes})
 
 
@@ -95,10 +122,11 @@ def make_act(
     single = len(groups) == 1
 
     def act(obs: dict[int, torch.Tensor], mask: torch.Tensor, greedy: bool):
-        embs = actor.embeddings(obs)
+        feats = obs.get(FEATURES_KEY)
+        embs = actor.embeddings({k: v for k, v in obs.items() if k != FEATURES_KEY})
         # one sensor type: its agents are 0..n-1 in order, no scatter needed
         emb = next(iter(embs.values())) if single else scatter_groups(embs, groups, n)
-        logits = actor.logits(emb, mask)
+        logits = actor.logits(emb, mask, feats)
         a, logp = choose_actions(logits, greedy, gen)
         return a, logp, logits
 
@@ -111,7 +139,14 @@ def train(
     """Train EMAC under `config`; `progress` is called after every batch with its stats."""
     gen = start_run(config)
     task = config.task()
-    rollout = Rollout(task, config.envs, with_state=True, teammates=config.teammates)
+    rollout = Rollout(
+        task,
+        config.envs,
+        with_state=True,
+        teammates=config.teammates,
+        features=config.action_features,
+        pooled=config.pooled_critic,
+    )
     env = rollout.env
     groups = rollout.groups
     n, hw = task.agents, task.height * task.width
@@ -120,10 +155,19 @@ def train(
         if config.far_flags
         else None
     )
-    actor = EmacActor(rollout.obs_dims, config.embed_dim, config.hidden, far_fields=far)
-    critic = Critic(
-        env.state_dim, config.critic_hidden, agent_cells=hw if config.agent_state else 0
+    actor = EmacActor(
+        rollout.obs_dims,
+        config.embed_dim,
+        config.hidden,
+        far_fields=far,
+        action_features=NUM_FEATURES if config.action_features else 0,
     )
+    if config.pooled_critic:
+        critic = Critic(rollout.state.shape[-1], config.critic_hidden, agent_cells=64)
+    else:
+        critic = Critic(
+            env.state_dim, config.critic_hidden, agent_cells=hw if config.agent_state else 0
+        )
     params = list(actor.parameters()) + list(critic.parameters())
     optim = torch.optim.Adam(params, lr=config.lr, eps=1e-5)  # one optimizer, clipped apart
     act = make_act(actor, groups, n, gen)
@@ -133,6 +177,7 @@ def train(
     next_eval = 0
     start = time.perf_counter()
     iteration = 0
+    collect_s = update_s = 0.0  # wall time in collection, and in returns plus update
     while episodes < config.episodes:
         if config.time_limit_s is not None and time.perf_counter() - start > config.time_limit_s:
             break
@@ -144,12 +189,16 @@ def train(
         anneal(optim, config, episodes)
 
         # collect rollout: one batch of E episodes played to the end
+        tick = time.perf_counter()
         batch = rollout.collect(act, seed=config.seed * 1_000_003 + iteration * config.envs)
+        tock = time.perf_counter()
+        collect_s += tock - tick
         iteration += 1
         episodes += config.envs
         agent_steps += batch.agent_steps
 
         # compute returns and advantages
+        torch.set_num_threads(config.update_threads)
         data = _flatten(batch, groups, n)
         with torch.no_grad():
             values = _values(critic, data, batch)
@@ -163,7 +212,14 @@ def train(
             adv, returns = _gae(batch, data, values, config)
         if config.value_norm:
             norm.update(returns)
-        stats = _update(actor, critic, optim, data, batch, adv, returns, norm, gen, config)
+        imitate = 0.0
+        if config.imitation_coef > 0 and episodes < config.imitation_episodes:
+            imitate = config.imitation_coef * (1.0 - episodes / config.imitation_episodes)
+        stats = _update(
+            actor, critic, optim, data, batch, adv, returns, norm, gen, config, imitate
+        )
+        update_s += time.perf_counter() - tock
+        torch.set_num_threads(config.torch_threads)
 
         # log
         stats.update(
@@ -172,6 +228,8 @@ def train(
             completion=float(batch.completion.mean()),
             coverage=float(batch.coverage.mean()),
             wall_s=time.perf_counter() - start,
+            collect_s=collect_s,
+            update_s=update_s,
         )
         if progress is not None:
             progress(stats)
@@ -188,12 +246,16 @@ def _flatten(batch: Batch, groups: list[tuple[int, np.ndarray]], n: int) -> dict
     for gi, (k, agents) in enumerate(groups):
         t, e, slot = np.nonzero(batch.valid[:, :, agents])
         obs[k] = torch.from_numpy(batch.obs[k][t, e, slot])
+        if FEATURES_KEY in batch.obs:  # stored in agent order
+            parts.setdefault("features", []).append(batch.obs[FEATURES_KEY][t, e, agents[slot]])
         parts["t"].append(t)
         parts["e"].append(e)
         parts["i"].append(agents[slot])
         parts["g"].append(np.full(len(t), gi))
         parts["local"].append(np.arange(len(t)))
     data: dict[str, Any] = {key: np.concatenate(v) for key, v in parts.items()}
+    if "features" in data:
+        data["features"] = torch.from_numpy(data["features"])
     data["obs"] = obs
     data["actions"] = torch.from_numpy(batch.actions[data["t"], data["e"], data["i"]])
     data["mask"] = torch.from_numpy(batch.mask[data["t"], data["e"], data["i"]])
@@ -255,14 +317,22 @@ def _embed_grid(actor: EmacActor, batch: Batch, groups, tei: torch.Tensor) -> to
     return out.reshape(*tei.shape[:-1], actor.embed_dim)
 
 
-def _update(actor, critic, optim, data, batch, adv, returns, norm, gen, config):
-    """Mini-batch updates of actor, embeddings and critic on one batch; returns loss stats."""
+def _update(actor, critic, optim, data, batch, adv, returns, norm, gen, config, imitate=0.0):
+    """Mini-batch updates of actor, embeddings and critic on one batch; returns loss stats.
+
+    imitate: this batch's weight of the imitation loss (`EmacConfig.imitation_coef`)."""
     total = len(adv)
     ppo = config.variant == "ppo"
     if config.normalize_advantages:
         adv = (adv - adv.mean()) / (adv.std() + 1e-8)
     targets = (returns - norm.mean) / norm.std if config.value_norm else returns
-    stats = {"loss/actor": 0.0, "loss/critic": 0.0, "loss/triplet": 0.0, "loss/entropy": 0.0}
+    stats = {
+        "loss/actor": 0.0,
+        "loss/critic": 0.0,
+        "loss/triplet": 0.0,
+        "loss/entropy": 0.0,
+        "loss/imitation": 0.0,
+    }
     updates = 0
     valid_grid = torch.from_numpy(batch.valid)
     for _ in range(config.epochs):
@@ -271,7 +341,8 @@ def _update(actor, critic, optim, data, batch, adv, returns, norm, gen, config):
             if len(sel) == 0:
                 continue
             emb = _embed_entries(actor, data, sel)
-            logits = actor.logits(emb, data["mask"][sel])
+            feats = data["features"][sel] if "features" in data else None
+            logits = actor.logits(emb, data["mask"][sel], feats)
             logp_all = F.log_softmax(logits, dim=-1)
             logp = logp_all.gather(-1, data["actions"][sel][:, None]).squeeze(-1)
             entropy = -(logp_all.exp() * logp_all).sum(-1).mean()
@@ -300,8 +371,18 @@ def _update(actor, critic, optim, data, batch, adv, returns, norm, gen, config):
                         _embed_grid(actor, batch, data["groups"], neg),
                         config.triplet_margin,
                     )
+            bc = torch.zeros(())
+            if imitate > 0 and feats is not None:
+                teacher = (feats[..., ASSIGNED] > 0.5) & data["mask"][sel]
+                has = teacher.any(-1)
+                if bool(has.any()):
+                    picked_lp = torch.logsumexp(
+                        torch.where(teacher, logp_all, torch.full_like(logp_all, NEG_INF)), -1
+                    )
+                    bc = -(picked_lp[has]).mean()
             loss = (
                 pg
+                + imitate * bc
                 + config.value_coef * v_loss
                 - config.entropy_coef * entropy
                 + config.triplet_coef * trip
@@ -314,5 +395,6 @@ def _update(actor, critic, optim, data, batch, adv, returns, norm, gen, config):
             stats["loss/critic"] += float(v_loss.detach())
             stats["loss/triplet"] += float(trip.detach())
             stats["loss/entropy"] += float(entropy.detach())
+            stats["loss/imitation"] += float(bc.detach())
             updates += 1
     return {k: v / max(updates, 1) for k, v in stats.items()}

@@ -42,6 +42,11 @@ class EmacActor(nn.Module):
     a function of the observation, but a fraction of 15/16 against 16/16 is a faint input
     for a policy gradient to find, and the last cells of an area sit in such bins.
     None: the observation alone (the paper).
+    action_features: F > 0 scores each of the 9 actions from the embedding and that
+    action's planner features (`uavcover.env.features`, (..., 9, F)): the logit of action
+    a is v . tanh(A emb + B phi_a) + u . phi_a + c, one shared head over every agent and
+    action.
+    0: the paper's head (embedding -> 9 logits).
     """
 
     def __init__(
@@ -50,6 +55,7 @@ class EmacActor(nn.Module):
         embed_dim: int = 128,
         hidden: int = 128,
         far_fields: dict[int, tuple[int, int]] | None = None,
+        action_features: int = 0,
     ) -> None:
         super().__init__()
         self.obs_dims = dict(obs_dims)
@@ -63,7 +69,22 @@ class EmacActor(nn.Module):
                 for k, dim in obs_dims.items()
             }
         )
-        self.actor = mlp([embed_dim, hidden, hidden, NUM_ACTIONS], out_gain=0.01)
+        self.action_features = int(action_features)
+        if self.action_features:
+            # one hidden layer per action, from the embedding (computed once per agent) and
+            # the action's features: 9 actions cost 9 small products, not 9 actor passes
+            self.from_embed = nn.Linear(embed_dim, hidden)
+            self.from_features = nn.Linear(self.action_features, hidden)
+            for lin in (self.from_embed, self.from_features):
+                nn.init.orthogonal_(lin.weight, np.sqrt(2))
+                nn.init.zeros_(lin.bias)
+            self.actor = mlp([hidden, 1], out_gain=0.01)
+            # and a linear path from the features to the logit, which imitation and the
+            # policy gradient can scale fast (a strong feature needs a logit gap of ~5)
+            self.direct = nn.Linear(self.action_features, 1, bias=False)
+            nn.init.zeros_(self.direct.weight)
+        else:
+            self.actor = mlp([embed_dim, hidden, hidden, NUM_ACTIONS], out_gain=0.01)
 
     def embed_one(self, k: int, x: torch.Tensor) -> torch.Tensor:
         """(..., d) embeddings of type-k observations x (..., obs_dim(k))."""
@@ -76,9 +97,21 @@ class EmacActor(nn.Module):
         """k -> (..., d) embeddings of that type's observations (..., obs_dim(k))."""
         return {k: self.embed_one(k, x) for k, x in obs.items()}
 
-    def logits(self, emb: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
-        """Action logits (..., 9) from embeddings (..., d); masked actions get NEG_INF."""
-        out = self.actor(emb)
+    def logits(
+        self,
+        emb: torch.Tensor,
+        mask: torch.Tensor | None = None,
+        features: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """Action logits (..., 9) from embeddings (..., d) and, for a per-action head, the
+        action features (..., 9, F); masked actions get NEG_INF."""
+        if self.action_features:
+            if features is None:
+                raise ValueError("this actor scores actions from their features; pass them")
+            h = torch.tanh(self.from_embed(emb)[..., None, :] + self.from_features(features))
+            out = (self.actor(h) + self.direct(features)).squeeze(-1)
+        else:
+            out = self.actor(emb)
         if mask is not None:
             out = torch.where(mask, out, torch.full_like(out, NEG_INF))
         return out

@@ -20,10 +20,11 @@ import numpy as np
 import torch
 
 from uavcover.env.core import CoverageEnv
+from uavcover.env.features import NUM_FEATURES
 from uavcover.env.observe import obs_dim
 from uavcover.env.teammates import teammate_dim
 from uavcover.errors import ConfigError
-from uavcover.learn.common import load_checkpoint, moves_first, policy_obs
+from uavcover.learn.common import FEATURES_KEY, load_checkpoint, moves_first, policy_obs
 from uavcover.learn.networks import (
     NEG_INF,
     EmacActor,
@@ -79,11 +80,19 @@ class LoadedPolicy:
         sensors = self.task["sensors"]
         self.near_field, self.far_field = near, far
         self.teammates = bool(cfg.get("teammates", False))
+        self.features = False
         extra = teammate_dim(near, far) if self.teammates else 0
         dims = {k: obs_dim(k, near, far) + extra for k in sorted(set(sensors))}
         if self.family == "emac":
             flags = far_field_slices(sensors, near, far) if cfg.get("far_flags") else None
-            self.net: Any = EmacActor(dims, cfg["embed_dim"], cfg["hidden"], far_fields=flags)
+            self.features = bool(cfg.get("action_features", False))
+            self.net: Any = EmacActor(
+                dims,
+                cfg["embed_dim"],
+                cfg["hidden"],
+                far_fields=flags,
+                action_features=NUM_FEATURES if self.features else 0,
+            )
             self.net.load_state_dict(data["state"]["actor"])
         elif self.family == "iac":
             self.net = PerAgentActorCritic([dims[k] for k in sensors], cfg["hidden"])
@@ -156,7 +165,7 @@ class LearnedPlanner:
     def _logits(self, env: CoverageEnv) -> torch.Tensor:
         e, n = env.num_envs, env.n
         net = self.policy.net
-        all_obs = policy_obs(env, self.policy.teammates)
+        all_obs = policy_obs(env, self.policy.teammates, self.policy.features)
         if self.policy.family in ("iac", "iql"):
             heads = net.actors if self.policy.family == "iac" else net.q
             out = torch.zeros((e, n, 9))
@@ -169,7 +178,8 @@ class LearnedPlanner:
         for k, k_net, agents in self._plan:
             obs = adapt_sensor(all_obs[k], k, k_net)
             emb[:, torch.from_numpy(agents)] = net.embed_one(k_net, torch.from_numpy(obs))
-        return net.logits(emb)
+        feats = all_obs.get(FEATURES_KEY)
+        return net.logits(emb, None, None if feats is None else torch.from_numpy(feats))
 
 
 def adapt_sensor(obs: np.ndarray, k: int, k_net: int) -> np.ndarray:
