@@ -30,12 +30,12 @@ from dataclasses import dataclass
 from uavcover.errors import LinkError
 from uavcover.link.connection import Link, Subscription
 from uavcover.link.mav import mavlink, mission_result_name
-from uavcover.mission.items import MissionItem
+from uavcover.mission.items import PLAIN_FRAME_OF, MissionItem
 
 M = mavlink
-MISSION = 0
-FENCE = 1  # MAV_MISSION_TYPE_FENCE
-RALLY = 2  # MAV_MISSION_TYPE_RALLY
+MISSION = M.MAV_MISSION_TYPE_MISSION
+FENCE = M.MAV_MISSION_TYPE_FENCE
+RALLY = M.MAV_MISSION_TYPE_RALLY
 
 
 def home_at_seq0(autopilot: int) -> bool:
@@ -317,11 +317,6 @@ def _same(a: float, b: float) -> bool:
     return _f32(a) == _f32(b)
 
 
-#: A frame and its "_INT" twin (MAV_FRAME_GLOBAL 0 / GLOBAL_INT 5, RELATIVE_ALT 3 / 6,
-#: TERRAIN_ALT 10 / 11): the same frame, as a vehicle that stores a compact form reports it.
-_FRAME_TWIN = {5: 0, 6: 3, 11: 10}
-
-
 def differences(
     sent: Sequence[MissionItem],
     stored: Sequence[MissionItem],
@@ -339,11 +334,9 @@ def differences(
         return [f"{len(stored)} items stored, {len(sent)} sent"]
     out = []
     start = 1 if skip_home else 0
+    twin = PLAIN_FRAME_OF if compact else {}  # (`mission.items`: a frame and its _INT twin)
     for a, b in zip(sent[start:], stored[start:], strict=True):
-        if compact:
-            same_frame = _FRAME_TWIN.get(a.frame, a.frame) == _FRAME_TWIN.get(b.frame, b.frame)
-        else:
-            same_frame = a.frame == b.frame
+        same_frame = twin.get(a.frame, a.frame) == twin.get(b.frame, b.frame)
         if not same_frame:
             out.append(f"item {a.seq} frame: sent {a.frame}, stored {b.frame}")
         for name in ("command", "autocontinue", "x", "y"):
