@@ -32,7 +32,7 @@ import shapely
 import shapely.prepared
 
 from uavcover.env import CoverageEnv, MapSpec, TaskConfig
-from uavcover.env.rollout import Episodes, collect
+from uavcover.env.rollout import Episodes
 from uavcover.errors import ConfigError, MissionError
 from uavcover.mission.items import MAV_CMD_NAV_WAYPOINT, VehicleMission, build_items, waypoint_track
 from uavcover.mission.load import Mission, find_planner
@@ -149,15 +149,20 @@ def default_planner_factory(mission: Mission) -> PlannerFactory:
 
 
 def rollout(env: CoverageEnv, planner: Any, snapshot_every: int) -> tuple[Episodes, list]:
-    """Run planner on env (one episode, seed 0); keep seen-map snapshots every few steps."""
-    env.reset(0)
-    planner.reset(env)
-    snaps = [(0, env.seen_map()[0].copy())]
-    while not env.done.all():
-        env.step(planner(env))
+    """Run planner on env (one episode, seed 0); keep seen-map snapshots every few steps.
+
+    The planners' one rollout (`planners.rollout`), its step hook taking the snapshots:
+    (step, seen (H, W) bool) at step 0, every `snapshot_every` steps and at the end.
+    """
+    from uavcover.planners import rollout as run
+
+    snaps: list[tuple[int, np.ndarray]] = []
+
+    def snapshot(env: CoverageEnv) -> None:
         if env.t % snapshot_every == 0 or env.done.all():
             snaps.append((env.t, env.seen_map()[0].copy()))
-    return collect(env, np.array([env.t])), snaps
+
+    return run(env, planner, 0, on_step=snapshot), snaps
 
 
 def to_missions(mission: Mission, site: Site, episodes: Episodes) -> list[VehicleMission]:
