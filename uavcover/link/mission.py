@@ -16,6 +16,10 @@ ArduPilot keeps its home at mission seq 0: `for_autopilot` puts a home placehold
 and the planned items from seq 1 (as MAVSDK's plan importer and Mission Planner do), the
 vehicle stores its own home over the placeholder, so `verify(..., skip_home=True)`
 compares everything but seq 0, and the mission is started from seq 1 (`first_seq`).
+
+Longer than 400 lines on purpose: it is one protocol, and every transfer (upload,
+download, clear, set current) runs on the same retry budget and `_ask` loop; split
+apart, the timeouts of one exchange would live away from the others they must match.
 """
 
 from __future__ import annotations
