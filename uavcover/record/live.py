@@ -227,10 +227,13 @@ class LiveServer:
             self._latched.clear()
         self._server.clear_session()
 
-    def close(self) -> None:
-        """Stop serving (clients are disconnected)."""
+    def close(self, linger_s: float = 1.0) -> None:
+        """Stop serving (clients are disconnected). With a client subscribed, wait linger_s
+        first: stopping drops what is still queued, such as a flight's last lines."""
         server, self._server = getattr(self, "_server", None), None
         if server is not None:
+            if self._subscriptions > 0 and linger_s > 0:
+                time.sleep(linger_s)
             server.stop()
             for channel in self._channels.values():
                 channel.close()
