@@ -188,10 +188,19 @@ def fly(
         except LinkError as err:
             typer.echo(f"error: {err}", err=True)
             raise typer.Exit(code=1) from None
+        # the simulator's own account of what it lost, beside what the ground concluded
+        sim_lost = (
+            {mission.team[v.index].id: v.lost_reason for v in simulator.vehicles if not v.alive}
+            if sim
+            else None
+        )
     if as_json:
-        typer.echo(json.dumps({"log": str(result.log_path), **result.outcome()}))
+        extra = {} if sim_lost is None else {"sim_lost": sim_lost}
+        typer.echo(json.dumps({"log": str(result.log_path), **result.outcome(), **extra}))
     else:
         _print_outcome(mission.name, result)
+        for vid, why in (sim_lost or {}).items():
+            typer.echo(f"  simulator: {vid} {why}")
     if result.interrupted:
         raise typer.Exit(code=130)
 

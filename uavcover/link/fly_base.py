@@ -39,7 +39,7 @@ from uavcover.link.flightlog import FlightLog
 from uavcover.link.mav import mavlink
 from uavcover.link.telemetry import VehicleState
 from uavcover.mission.fence import Fence, fence_items, mission_fence
-from uavcover.mission.items import build_items
+from uavcover.mission.items import MAV_CMD_NAV_WAYPOINT, build_items
 from uavcover.mission.load import Mission
 from uavcover.mission.outdir import require_empty_dir
 from uavcover.mission.plan import default_planner_factory, task_config
@@ -109,6 +109,10 @@ class FlightVehicle:
     last_move_pos: tuple[float, float] | None = None
     returning: bool = False
     """Sent home to keep its battery reserve (`Flight._check_reserve`)."""
+    homing: str = ""
+    """How it was sent home: "rtl" (straight), "mission" (a way home over free cells in
+    `items`), "" not sent. `Flight._guard_homing` re-routes it when that crosses a
+    newly sensed obstacle."""
     battery0: tuple[float, float] | None = None
     """(flight s, battery %) when it was first seen in the air: the drain is measured from it."""
 
@@ -195,6 +199,7 @@ class Flight:
         self.links: list[Link] = []
         self.vehicles: list[FlightVehicle] = []
         self.discovery = Discovery(self.site)
+        self._homing_seen = 0  # the discovery version the ways home were last checked at
         self.newly_home: list[FlightVehicle] = []
         """Vehicles sent home this tick to keep their battery reserve (a mode re-plans)."""
         self.fence: Fence | None = None
@@ -422,6 +427,7 @@ class Flight:
                 self.result.end_reason = f"time limit ({self.options.time_limit_s:g} s)"
                 break
             self.newly_home = self._check_reserve(alive)
+            self._guard_homing()
             end = self.on_active(alive, newly)
             if end is not None:
                 self.result.end_reason = end
@@ -481,6 +487,7 @@ class Flight:
             try:
                 if not self._way_home(v):
                     cmd.rtl(v.link, v.sysid)
+                    v.homing = "rtl"
             except LinkError as err:
                 self._lose(v, str(err))
             out.append(v)
@@ -524,6 +531,7 @@ class Flight:
             if wait and self._way_home(v):
                 return
             cmd.rtl(v.link, v.sysid)
+            v.homing = "rtl"
             self.log.say(f"{v.vehicle_id}: RTL")
 
         self._each(go_home, flying)
@@ -533,6 +541,7 @@ class Flight:
         while time.monotonic() < deadline:
             self._tick()
             self._check_losses()
+            self._guard_homing()
             if all(
                 v.state.on_ground or v.state.heartbeat_age_s > self.options.loss_timeout_s
                 for v in self.vehicles
@@ -563,11 +572,51 @@ class Flight:
         mc.upload_verified(v.link, v.sysid, wire, self.options.timeouts, skip, compact=skip)
         mc.set_current(v.link, v.sysid, mc.first_seq(autopilot), self.options.timeouts)
         cmd.start_mission(v.link, v.sysid)
+        v.items, v.homing = items, "mission"
         self.log.say(
             f"{v.vehicle_id}: home over {len(path) - 1} free cells (the straight return "
             "crosses a no-fly zone or a sensed obstacle)"
         )
         return True
+
+    def route_crosses(self, v: FlightVehicle, straight_home: bool = False) -> bool:
+        """Whether what `v` has still to fly -- from where it is through the waypoints of
+        its mission still ahead (none if `straight_home`: an RTL) and home -- enters a
+        sensed cell."""
+        f = v.state.fix
+        if f is None:
+            return False
+        wps: list = []
+        if not straight_home:
+            # MISSION_CURRENT's seq counts ArduPilot's home at seq 0; our items do not
+            seq = v.state.mission_seq - mc.first_seq(v.state.autopilot)
+            wps = [it for it in v.items if it.command == MAV_CMD_NAV_WAYPOINT and it.seq >= seq]
+        launch = self.mission.team[v.index].launch
+        lat = [f.lat_deg] + [w.lat_deg for w in wps] + [launch[0]]
+        lon = [f.lon_deg] + [w.lon_deg for w in wps] + [launch[1]]
+        rc = np.array([self.tracker.position(a, b) for a, b in zip(lat, lon, strict=True)])
+        return self.discovery.crosses(rc)
+
+    def _guard_homing(self) -> None:
+        """A vehicle on its way home whose way now crosses a newly sensed obstacle: hold,
+        then home over the free cells known now. (The straight RTL crosses ground nobody
+        has sensed; the vehicle's sensor sees 2.5 cells ahead, time enough to stop.)"""
+        if self.discovery.version == self._homing_seen:
+            return
+        self._homing_seen = self.discovery.version
+        for v in self.vehicles:
+            if not v.homing or v.lost or v.state.on_ground:
+                continue
+            if not self.route_crosses(v, straight_home=v.homing == "rtl"):
+                continue
+            try:
+                cmd.set_mode(v.link, v.sysid, "HOLD")
+                self.log.say(f"{v.vehicle_id}: hold (its way home crosses a sensed obstacle)")
+                if not self._way_home(v):
+                    cmd.rtl(v.link, v.sysid)
+                    v.homing = "rtl"
+            except LinkError as err:
+                self._lose(v, str(err))
 
     def _finish(self) -> None:
         r = self.result

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 from typing import Any
 
 import numpy as np
@@ -39,6 +38,7 @@ from uavcover.link import commands as cmd
 from uavcover.link.envstate import flight_env, free_cells
 from uavcover.link.fly_base import TICK_S, Flight, FlightVehicle
 from uavcover.link.fly_static import RELAUNCH_MIN_PCT
+from uavcover.planners.grid import UNREACHED, bfs_distance, path_to
 
 _ACTION_OF = {(int(d[0]), int(d[1])): a for a, d in enumerate(DELTAS)}
 #: A reactive vehicle is at its target cell within this many cells of the centre.
@@ -116,7 +116,7 @@ class ReactiveFlight(Flight):
             self.log.say(f"{v.vehicle_id}: cannot be sent up again: {err}", "warning")
             v.done = True
             return
-        v.done, v.target, v.heading, v.returning = False, None, (0, 0), False
+        v.done, v.target, v.heading, v.returning, v.homing = False, None, (0, 0), False, ""
         v.battery0 = None  # a new flight, a new drain measurement
         self._climbing.add(v.sysid)
         if v.state.fix is not None:  # waiting on the ground was no stall
@@ -282,24 +282,16 @@ class ReactiveFlight(Flight):
         )
         if useful[here]:
             return here
-        h, w = free.shape
-        prev: dict[tuple[int, int], tuple[int, int]] = {here: here}
-        queue = deque([here])
-        while queue:
-            cell = queue.popleft()
-            if useful[cell]:
-                while prev[cell] != here:
-                    cell = prev[cell]
-                return cell if cell not in taken else here
-            for dr, dc in DELTAS[1:]:
-                r, c = cell[0] + int(dr), cell[1] + int(dc)
-                if not (0 <= r < h and 0 <= c < w) or (r, c) in prev or not free[r, c]:
-                    continue
-                if dr and dc and not (free[cell[0] + dr, cell[1]] and free[cell[0], cell[1] + dc]):
-                    continue
-                prev[(r, c)] = cell
-                queue.append((r, c))
-        return here
+        # the planners' BFS (the env's move rule), from here to the nearest useful cell
+        sources = np.zeros(free.shape, dtype=bool)
+        sources[here] = True
+        dist = bfs_distance(free[None], sources[None])[0]
+        to_useful = np.where(useful, dist, UNREACHED)
+        goal = np.unravel_index(int(np.argmin(to_useful)), to_useful.shape)
+        if to_useful[goal] >= UNREACHED:
+            return here
+        first = path_to(dist, free, (int(goal[0]), int(goal[1])))[0]
+        return first if first not in taken else here
 
     def _stream_targets(self) -> None:
         """Stream each vehicle's position target: the centre of its target cell, or, while

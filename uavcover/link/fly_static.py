@@ -39,7 +39,6 @@ from uavcover.link import mission as mc
 from uavcover.link.envstate import flight_env
 from uavcover.link.fly_base import Flight, FlightVehicle
 from uavcover.mission.items import (
-    MAV_CMD_NAV_WAYPOINT,
     VehicleMission,
     build_items,
     waypoint_track,
@@ -72,7 +71,7 @@ class StaticFlight(Flight):
     def on_active(self, alive: list[FlightVehicle], newly_lost: list[FlightVehicle]) -> str | None:
         if self.discovery.version != self._discovery_seen:
             self._discovery_seen = self.discovery.version
-            blocked = [v for v in alive if not v.done and self._route_crosses(v)]
+            blocked = [v for v in alive if not v.done and self.route_crosses(v)]
             if blocked and self._discovery_replans < MAX_DISCOVERY_REPLANS:
                 self._discovery_replans += 1
                 self._each(self._hold, blocked)
@@ -111,21 +110,6 @@ class StaticFlight(Flight):
             if not (v.done and v.state.on_ground) or math.isnan(pct) or pct >= RELAUNCH_MIN_PCT:
                 out.append(v)
         return out
-
-    def _route_crosses(self, v: FlightVehicle) -> bool:
-        """Whether what `v` has still to fly -- from where it is through its remaining
-        waypoints and home -- enters a sensed cell."""
-        f = v.state.fix
-        if f is None or not v.items:
-            return False
-        # MISSION_CURRENT's seq counts ArduPilot's home at seq 0; our items do not
-        seq = v.state.mission_seq - mc.first_seq(v.state.autopilot)
-        wps = [it for it in v.items if it.command == MAV_CMD_NAV_WAYPOINT and it.seq >= seq]
-        launch = self.mission.team[v.index].launch
-        lat = [f.lat_deg] + [w.lat_deg for w in wps] + [launch[0]]
-        lon = [f.lon_deg] + [w.lon_deg for w in wps] + [launch[1]]
-        rc = np.array([self.tracker.position(a, b) for a, b in zip(lat, lon, strict=True)])
-        return self.discovery.crosses(rc)
 
     def _hold(self, v: FlightVehicle) -> None:
         cmd.set_mode(v.link, v.sysid, "HOLD")
@@ -202,7 +186,7 @@ class StaticFlight(Flight):
             return
         for v, m in zip(alive, missions, strict=True):
             v.items = m.items
-            v.returning = False
+            v.returning, v.homing = False, ""
         self._say_endurance(alive, missions)
         self.log.plans({name: missions})
         self._each(self._upload_and_start, alive)
