@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from uavcover.mission.route import free_path
 
 
 def _legal(free: np.ndarray, path: np.ndarray) -> bool:
-    for (r0, c0), (r1, c1) in zip(path[:-1], path[1:], strict=True):
+    for (r0, c0), (r1, c1) in itertools.pairwise(path):
         dr, dc = r1 - r0, c1 - c0
         if max(abs(dr), abs(dc)) != 1 or not free[r1, c1]:
             return False

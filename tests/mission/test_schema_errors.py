@@ -180,5 +180,5 @@ def test_every_registered_planner_is_a_valid_mission_planner() -> None:
         assert mission.planners[0] == name
     find_planner("iac")
     assert {"nrl", "frontier", "emac", "iac", "iql", "optimal"} <= set(planner_names())
-    with pytest.raises(MissionError, match="choose from .*iac"):
+    with pytest.raises(MissionError, match=r"choose from .*iac"):
         parse_mission(_sub("planners: [nrl]", "planners: [astar]"))
