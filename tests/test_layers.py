@@ -100,9 +100,13 @@ def test_only_the_simulator_reads_the_world() -> None:
                     for a in node.names
                     if a.name.startswith("sim.world")
                 ]
-            elif isinstance(node, ast.Attribute) and node.attr in ("from_geojson", "load"):
-                if isinstance(node.value, ast.Name) and node.value.id == "World":
-                    bad.append(f"{path.relative_to(ROOT)}:{node.lineno} builds a World")
+            elif (
+                isinstance(node, ast.Attribute)
+                and node.attr in ("from_geojson", "load")
+                and isinstance(node.value, ast.Name)
+                and node.value.id == "World"
+            ):
+                bad.append(f"{path.relative_to(ROOT)}:{node.lineno} builds a World")
     assert not bad, "\n".join(bad)
     # and the module that does read it is the simulator's
     world = (ROOT / "sim" / "world.py").read_text()
