@@ -671,3 +671,15 @@ def test_a_late_client_gets_the_last_geojson_at_the_current_time():
         received = asyncio.run(late(server.port))
     assert received["/mission/geojson"] == [(900, b'{"geojson":"new"}')]
     assert "/log" not in received  # sent before it subscribed, and not latched
+
+
+def test_replay_loops_until_stopped(plan_log):
+    per_loop = sum(len(v) for v in _mcap_messages(plan_log).values())
+    stop = threading.Event()
+    with LiveServer("127.0.0.1", 0) as server:
+        timer = threading.Timer(1.5, stop.set)
+        timer.start()
+        result = replay(plan_log, server, speed=2000.0, loop=True, stop=stop)
+        timer.cancel()
+    assert result.loops >= 2
+    assert per_loop * (result.loops - 1) <= result.messages <= per_loop * result.loops
