@@ -133,6 +133,12 @@ def test_signing_unsigned_ground_is_refused_signed_ground_flies():
             assert not s.vehicles[0].armed
         with connect(url, signing_key=KEY) as link:
             st = link.discover(system_ids=[1], timeout_s=3)[1]
+            # discovery returns on the first heartbeat; the first position may come later
+            # (it did on a loaded machine), and the mission is built around it
+            deadline = time.monotonic() + 3
+            while st.fix is None and time.monotonic() < deadline:
+                time.sleep(0.02)
+            assert st.fix is not None, "the signed vehicle sent no position"
             mc.upload_verified(link, 1, _items(st.fix.lat_deg, st.fix.lon_deg))
             cmd.arm(link, 1)
             cmd.start_mission(link, 1)
