@@ -56,6 +56,7 @@ class ReactiveFlight(Flight):
         self._decide_at = 0.0
         self._progress = (0, 0.0)  # (covered cells, flight s) when coverage last rose
         self._fallback = False
+        self._fallback_until = 0.0  # flight s: the fallback holds at least one window
         self._climbing: set[int] = set()  # sysids sent up again, not yet at altitude
         # Decisions before any vehicle flies (the whole team, and a team of one as after
         # losses): compiled code (numba) is built now, not in the air, where a pause of
@@ -156,15 +157,18 @@ class ReactiveFlight(Flight):
     def _watch_progress(self) -> None:
         """No progress: coverage flat for NO_PROGRESS_CELLS cell-flight times (see module)."""
         covered, flight_s = self.tracker.covered_cells, self._flight_s()
+        window = NO_PROGRESS_CELLS * self.site.grid.cell_m / self.mission.speed_m_s
         if covered > self._progress[0]:
             self._progress = (covered, flight_s)
-            if self._fallback:
+            # back to the planner once coverage rises and the fallback has had a window
+            # (leaving at the first new cell handed the vehicles back to the same trap)
+            if self._fallback and flight_s >= self._fallback_until:
                 self._fallback = False
                 self.log.say(f"coverage rising again: decisions by {self.planner_name}")
             return
-        window = NO_PROGRESS_CELLS * self.site.grid.cell_m / self.mission.speed_m_s
         if not self._fallback and flight_s - self._progress[1] > window:
             self._fallback = True
+            self._fallback_until = flight_s + window
             self.log.say(
                 f"no progress for {flight_s - self._progress[1]:.0f} s (coverage "
                 f"{self.tracker.fraction:.3f}): each vehicle takes a shortest free path to "
@@ -207,6 +211,8 @@ class ReactiveFlight(Flight):
 
         self._each(offboard, [v for v in self.vehicles if not v.lost])
         self._decide_at = 0.0
+        # progress is watched from the first decision, not from the takeoff
+        self._progress = (self.tracker.covered_cells, self._flight_s())
 
     def _reached(self, v: FlightVehicle) -> bool:
         f = v.state.fix

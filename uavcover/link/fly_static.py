@@ -111,9 +111,9 @@ class StaticFlight(Flight):
                 out.append(v)
         return out
 
-    def _hold(self, v: FlightVehicle) -> None:
+    def _hold(self, v: FlightVehicle, why: str = "its route crosses a sensed obstacle") -> None:
         cmd.set_mode(v.link, v.sysid, "HOLD")
-        self.log.say(f"{v.vehicle_id}: hold (its route crosses a sensed obstacle)", "warning")
+        self.log.say(f"{v.vehicle_id}: hold ({why})", "warning")
 
     def _start_static(self) -> None:
         self.log.say(f"planning with {self.planner_name}")
@@ -161,6 +161,12 @@ class StaticFlight(Flight):
             + ", ".join(v.vehicle_id for v in alive),
             "warning",
         )
+        # Planning takes the ground seconds (tens of flight seconds at a simulator's
+        # speed-up) in which nobody watches the routes: the whole team holds meanwhile,
+        # or a vehicle could fly on into what its sensor reports during the planning.
+        flying = [v for v in alive if v.airborne and not v.state.on_ground and not v.returning]
+        self._each(lambda v: self._hold(v, "while the team is re-planned"), flying)
+        self._tick()  # what was sensed up to the hold is in the plan
         known = self.discovery.known_site()
         used, episodes = self._replan_paths(alive)
         missions = []
