@@ -1,9 +1,9 @@
 """Every file a command reads fails cleanly: one line, exit 2, nothing written.
 
 For each input -- the mission file, the area's GeoJSON, a policy checkpoint, a signing
-key (fly and sim) -- and each way it can be wrong: missing, unreadable (a folder where
-the file should be: the tests run as root, for whom file modes do not block reads), not
-text, not valid, or of the wrong kind.
+key (fly and sim), the simulator's world (fly --sim and sim) -- and each way it can be
+wrong: missing, unreadable (a folder where the file should be: the tests run as root, for
+whom file modes do not block reads), not text, not valid, or of the wrong kind.
 """
 
 from __future__ import annotations
@@ -173,3 +173,24 @@ def test_sim_refuses_a_key_on_the_command_line(tmp_path: Path) -> None:
     key = "ab" * 32
     line = _fails_cleanly(["sim", "--signing-key", key], tmp_path, ["--signing-key-file"])
     assert key not in line
+
+
+WORLD_CASES = {
+    "missing": (b"", ["world"]),
+    "unreadable": (b"", ["cannot read the world file"]),
+    "not_text": (b"", ["cannot read the world file"]),
+    "invalid": (b'{"type": "FeatureCollection", "features": [', ["JSON"]),
+    "wrong_kind": (b"[1, 2]", ["a world is a GeoJSON FeatureCollection"]),
+}
+
+
+@pytest.mark.parametrize("command", ["fly", "sim"])
+@pytest.mark.parametrize("kind", list(WORLD_CASES))
+def test_a_bad_world_file(tmp_path: Path, kind: str, command: str) -> None:
+    wrong, words = WORLD_CASES[kind]
+    path = _bad_file(tmp_path, kind, "world.geojson", wrong)
+    args = ["sim", "--world", str(path)]
+    if command == "fly":
+        mission = _mission(tmp_path)
+        args = ["fly", str(mission), "--sim", "--world", str(path), "--out", str(tmp_path / "out")]
+    _fails_cleanly(args, tmp_path, words)
