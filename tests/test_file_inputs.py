@@ -124,14 +124,17 @@ CHECKPOINT_CASES = {
 }
 
 
+@pytest.mark.parametrize("command", ["plan", "eval"])
 @pytest.mark.parametrize("kind", list(CHECKPOINT_CASES))
-def test_a_bad_policy_checkpoint(tmp_path: Path, kind: str) -> None:
+def test_a_bad_policy_checkpoint(tmp_path: Path, kind: str, command: str) -> None:
     wrong = b"not a checkpoint\n"
     if kind == "wrong_kind":  # a torch file, but not one `uavcover train` wrote
         wrong = _torch_file(tmp_path / "other.pt", {"weights": [1.0, 2.0]})
     path = _bad_file(tmp_path, kind, "policy.pt", wrong)
     mission = _mission(tmp_path, planner="emac", policy=str(path))
     args = ["plan", str(mission), "--out", str(tmp_path / "out")]
+    if command == "eval":
+        args = ["eval", "--planner", "emac", "--policy", str(path), "--trials", "1"]
     _fails_cleanly(args, tmp_path, CHECKPOINT_CASES[kind])
 
 
