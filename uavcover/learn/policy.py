@@ -1,6 +1,6 @@
 """Learned planners: a trained checkpoint acting through the one planner interface.
 
-`LearnedPlanner(policy="builtin:emac-16")` loads a checkpoint (a path, or `builtin:NAME`
+`LearnedPlanner(policy="builtin:emac")` loads a checkpoint (a path, or `builtin:NAME`
 for the policies shipped as package data) and acts greedily (argmax over valid actions)
 unless `sample=True`, through the conflict shield (`shield.py`) unless `shield=False`.
 EMAC's observation does not depend on the grid or the team size, so one EMAC policy plans
@@ -17,26 +17,22 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 
 from uavcover.env.core import CoverageEnv
 from uavcover.env.features import NUM_FEATURES
 from uavcover.env.observe import obs_dim
 from uavcover.env.teammates import teammate_dim
 from uavcover.errors import ConfigError
-from uavcover.learn.common import FEATURES_KEY, load_checkpoint, moves_first, policy_obs
-from uavcover.learn.networks import (
-    NEG_INF,
-    EmacActor,
-    PerAgentActorCritic,
-    PerAgentQ,
-    far_field_slices,
-)
+from uavcover.learn.inputs import FEATURES_KEY, moves_first, policy_obs
+from uavcover.learn.npactor import NumpyEmacActor, load_npz
 from uavcover.learn.shield import shielded_actions
+from uavcover.learn.tasks import GENERAL_SENSORS
+
+NEG_INF = -1e9  # as networks.NEG_INF (networks imports torch)
 
 BUILTIN_PREFIX = "builtin:"
-#: What a mission's `policy: builtin` means: the policy trained for mission-sized areas
-#: (24 x 24, sensors 5, 5, 7), which plans real areas far better than emac-16 does.
+#: What a mission's `policy: builtin` and `eval --planner emac` mean: the generalist,
+#: trained on randomized areas, teams, sensors and factors.
 DEFAULT_BUILTIN = "builtin:emac-mission"
 
 
@@ -45,17 +41,22 @@ def builtin_names() -> list[str]:
     folder = resources.files("uavcover.learn") / "builtin"
     if not folder.is_dir():
         return []
-    return sorted(p.name.removesuffix(".pt") for p in folder.iterdir() if p.name.endswith(".pt"))
+    names = {p.name.rsplit(".", 1)[0] for p in folder.iterdir() if p.suffix in (".pt", ".npz")}
+    return sorted(names)
 
 
 def resolve_policy(spec: str) -> Path:
-    """The checkpoint file of a policy spec: `builtin:NAME`, `builtin` (= builtin:emac-mission,
-    the default of mission files) or a path."""
+    """The policy file of a spec: `builtin:NAME`, `builtin` (= builtin:emac, the default of
+    mission files) or a path. A builtin shipped as a numpy export (.npz) resolves to it,
+    so that acting needs no torch."""
     if spec == "builtin":
         spec = DEFAULT_BUILTIN
     if spec.startswith(BUILTIN_PREFIX):
         name = spec[len(BUILTIN_PREFIX) :]
-        path = Path(str(resources.files("uavcover.learn") / "builtin" / f"{name}.pt"))
+        folder = resources.files("uavcover.learn") / "builtin"
+        path = Path(str(folder / f"{name}.npz"))
+        if not path.is_file():
+            path = Path(str(folder / f"{name}.pt"))
         if not path.is_file():
             known = ", ".join(builtin_names()) or "none shipped"
             raise ConfigError("policy", f"no builtin policy {name!r}", f"use one of: {known}")
@@ -68,7 +69,15 @@ class LoadedPolicy:
 
     def __init__(self, spec: str) -> None:
         self.spec = spec
-        data = load_checkpoint(resolve_policy(spec))
+        path = resolve_policy(spec)
+        #: the numpy forward pass (a .npz export of an EMAC actor), else torch networks
+        self.numpy = path.suffix == ".npz"
+        if self.numpy:
+            data, weights = load_npz(path)
+        else:
+            from uavcover.learn.common import load_checkpoint
+
+            data = load_checkpoint(path)
         self.algo: str = data["algo"]
         #: emac, iac or iql, whatever the variant (emac-ppo, iac-ppo, ...)
         self.family: str = self.algo.split("-")[0]
@@ -78,20 +87,31 @@ class LoadedPolicy:
         cfg = self.config
         near, far = self.task["near_field"], self.task["far_field"]
         sensors = self.task["sensors"]
+        if cfg.get("task_mix", "none") == "general":  # an embedding for every trained k
+            sensors = list(GENERAL_SENSORS)
         self.near_field, self.far_field = near, far
         self.teammates = bool(cfg.get("teammates", False))
-        self.features = False
+        self.features = bool(cfg.get("action_features", False)) and self.family == "emac"
+        self.sensors: list[int] = list(sensors)
         extra = teammate_dim(near, far) if self.teammates else 0
         dims = {k: obs_dim(k, near, far) + extra for k in sorted(set(sensors))}
+        flags = None
+        if self.family == "emac" and cfg.get("far_flags"):
+            flags = {
+                k: (k * k + near**2, k * k + near**2 + far**2) for k in set(sensors)
+            }  # as networks.far_field_slices
+        feature_dim = NUM_FEATURES if self.features else 0
+        if self.numpy:
+            if self.family != "emac":
+                raise ConfigError("policy", f"{path}: only EMAC actors have a numpy export")
+            self.net: Any = NumpyEmacActor(weights, cfg["embed_dim"], flags, feature_dim)
+            return
+        from uavcover.learn.networks import EmacActor, PerAgentActorCritic, PerAgentQ
+
         if self.family == "emac":
-            flags = far_field_slices(sensors, near, far) if cfg.get("far_flags") else None
-            self.features = bool(cfg.get("action_features", False))
-            self.net: Any = EmacActor(
-                dims,
-                cfg["embed_dim"],
-                cfg["hidden"],
-                far_fields=flags,
-                action_features=NUM_FEATURES if self.features else 0,
+            self.net = EmacActor(
+                dims, cfg["embed_dim"], cfg["hidden"], far_fields=flags,
+                action_features=feature_dim,
             )
             self.net.load_state_dict(data["state"]["actor"])
         elif self.family == "iac":
@@ -103,7 +123,6 @@ class LoadedPolicy:
         else:
             raise ConfigError("policy", f"{spec}: unknown algorithm {self.algo!r} in checkpoint")
         self.net.eval()
-        self.sensors: list[int] = list(sensors)
 
 
 class LearnedPlanner:
@@ -113,7 +132,7 @@ class LearnedPlanner:
 
     def __init__(
         self,
-        policy: str = "builtin:emac-16",
+        policy: str = DEFAULT_BUILTIN,
         sample: bool = False,
         seed: int = 0,
         name: str = "emac",
@@ -123,7 +142,8 @@ class LearnedPlanner:
         self.policy = LoadedPolicy(policy)
         self.sample = sample
         self.shield = shield
-        self.gen = torch.Generator().manual_seed(seed)
+        self.seed = seed
+        self._gen: Any = None  # a torch.Generator, made when sampling needs one
         self._plan: list[tuple[int, int, np.ndarray]] = []
 
     def reset(self, env: CoverageEnv) -> None:
@@ -148,21 +168,52 @@ class LearnedPlanner:
             (g.k, min(trained, key=lambda t, k=g.k: (abs(t - k), -t)), g.agents) for g in env.groups
         ]
 
-    def __call__(self, env: CoverageEnv) -> np.ndarray:
-        mask = torch.from_numpy(moves_first(env.action_mask()))
-        with torch.no_grad():
-            logits = self._logits(env)
-        logits = torch.where(mask, logits, torch.full_like(logits, NEG_INF))
-        sample = self.sample and self.policy.family != "iql"
-        if not self.shield:
-            if sample:
-                probs = torch.softmax(logits, -1).reshape(-1, logits.shape[-1])
-                picks = torch.multinomial(probs, 1, generator=self.gen)
-                return picks.reshape(logits.shape[:-1]).numpy()
-            return logits.argmax(-1).numpy()
-        return shielded_actions(env, logits, sample=sample, generator=self.gen)
+    @property
+    def gen(self) -> Any:
+        """The torch.Generator that sampling draws from (torch is imported only here)."""
+        if self._gen is None:
+            import torch
 
-    def _logits(self, env: CoverageEnv) -> torch.Tensor:
+            self._gen = torch.Generator().manual_seed(self.seed)
+        return self._gen
+
+    def __call__(self, env: CoverageEnv) -> np.ndarray:
+        mask = moves_first(env.action_mask())
+        sample = self.sample and self.policy.family != "iql"
+        if self.policy.numpy:
+            logits = np.where(mask, self._numpy_logits(env), np.float32(NEG_INF))
+            if not self.shield and not sample:
+                return logits.argmax(-1)
+            if self.shield:
+                return shielded_actions(env, logits, sample=sample, generator=self.gen)
+        else:
+            import torch
+
+            with torch.no_grad():
+                logits = self._logits(env)
+            logits = torch.where(torch.from_numpy(mask), logits, torch.full_like(logits, NEG_INF))
+            if self.shield:
+                return shielded_actions(env, logits, sample=sample, generator=self.gen)
+            if not sample:
+                return logits.argmax(-1).numpy()
+        import torch
+
+        probs = torch.softmax(torch.as_tensor(logits), -1).reshape(-1, logits.shape[-1])
+        picks = torch.multinomial(probs, 1, generator=self.gen)
+        return picks.reshape(logits.shape[:-1]).numpy()
+
+    def _numpy_logits(self, env: CoverageEnv) -> np.ndarray:
+        """(E, n, 9) logits of a numpy EMAC actor."""
+        net = self.policy.net
+        all_obs = policy_obs(env, self.policy.teammates, self.policy.features)
+        emb = np.zeros((env.num_envs, env.n, net.embed_dim), np.float32)
+        for k, k_net, agents in self._plan:
+            emb[:, agents] = net.embed_one(k_net, adapt_sensor(all_obs[k], k, k_net))
+        return net.logits(emb, all_obs.get(FEATURES_KEY)).astype(np.float32)
+
+    def _logits(self, env: CoverageEnv) -> Any:
+        import torch
+
         e, n = env.num_envs, env.n
         net = self.policy.net
         all_obs = policy_obs(env, self.policy.teammates, self.policy.features)

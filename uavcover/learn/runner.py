@@ -1,6 +1,7 @@
 """`uavcover train`: run one algorithm with a progress bar and write its outputs.
 
 Outputs in DIR: `policy.pt` (checkpoint with its config; `torch.load(weights_only=True)`),
+`policy.npz` (EMAC: the actor as arrays, which plans without torch),
 `curve.csv` (every eval_every episodes: mean completion time and coverage of greedy
 episodes), `curve.png` (the paper's training figure) and `train.json` (settings, timing,
 throughput).
@@ -17,7 +18,8 @@ from typing import Any
 import torch
 
 from uavcover.learn import emac, iac, iql
-from uavcover.learn.common import config_dict, plot_curves, save_checkpoint
+from uavcover.learn.common import config_dict, plain_data, plot_curves, save_checkpoint
+from uavcover.learn.npactor import export_actor
 
 ALGORITHMS = ("emac", "emac-ppo", "iac", "iac-ppo", "iql")
 
@@ -117,6 +119,10 @@ def run(algo: str, config: Any, out: Path, show_progress: bool = True) -> dict[s
         "final_eval_coverage": result.curve.rows[-1]["eval_coverage"],
     }
     save_checkpoint(out / "policy.pt", algo, config_dict(config), task, result.state(), meta)
+    if algo.startswith("emac"):  # the actor as arrays: planning with it needs no torch
+        header = {"algo": algo, "config": config_dict(config), "task": task.describe()}
+        header["meta"] = meta
+        export_actor(result.networks["actor"].state_dict(), plain_data(header), out / "policy.npz")
     result.curve.write_csv(out / "curve.csv")
     plot_curves(
         {algo: result.curve.rows}, out / "curve.png", f"{algo} on {task.height}x{task.width}"

@@ -11,8 +11,9 @@ deactivates the agent) on equal terms.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
-import torch
 
 from uavcover.env.actions import DELTAS
 from uavcover.env.core import CoverageEnv
@@ -20,42 +21,49 @@ from uavcover.env.core import CoverageEnv
 
 def shielded_actions(
     env: CoverageEnv,
-    scores: torch.Tensor,
+    scores: Any,
     sample: bool = False,
-    generator: torch.Generator | None = None,
+    generator: Any = None,
 ) -> np.ndarray:
-    """Actions (E, n) from scores (E, n, 9) (masked logits; -inf-like = invalid).
+    """Actions (E, n) from scores (E, n, 9) (masked logits; -inf-like = invalid), a numpy
+    array or a torch tensor.
 
     greedy: each agent's highest-scoring action that does not collide with earlier agents'
-    chosen moves; sample=True draws from softmax(scores) restricted the same way.
+    chosen moves; sample=True draws from softmax(scores) restricted the same way, with the
+    torch.Generator `generator` (torch is imported only then).
     """
+    if not isinstance(scores, np.ndarray):
+        scores = scores.detach().cpu().numpy()
+    scores = scores.astype(np.float32, copy=False)
     e, n, _ = scores.shape
-    deltas = torch.from_numpy(DELTAS)  # (9, 2)
-    pos = torch.from_numpy(env.pos)  # (E, n, 2)
-    target = pos[:, :, None, :] + deltas[None, None]  # (E, n, 9, 2)
-    mid2 = 2 * pos[:, :, None, :] + deltas[None, None]  # doubled midpoints of the moves
+    pos = env.pos  # (E, n, 2)
+    target = pos[:, :, None, :] + DELTAS[None, None]  # (E, n, 9, 2)
+    mid2 = 2 * pos[:, :, None, :] + DELTAS[None, None]  # doubled midpoints of the moves
     width = env.w + 2
     t_key = (target[..., 0] + 1) * width + target[..., 1] + 1  # (E, n, 9)
     m_key = (mid2[..., 0] + 2) * (2 * width + 2) + mid2[..., 1] + 2
-    chosen = torch.zeros((e, n), dtype=torch.long)
-    taken_t = torch.full((e, n), -1, dtype=torch.long)
-    taken_m = torch.full((e, n), -1, dtype=torch.long)
-    neg = torch.finfo(scores.dtype).min
+    chosen = np.zeros((e, n), dtype=np.int64)
+    taken_t = np.full((e, n), -1, dtype=np.int64)
+    taken_m = np.full((e, n), -1, dtype=np.int64)
+    neg = np.finfo(np.float32).min
+    row = np.arange(e)
     for i in range(n):
-        s = scores[:, i].clone()  # (E, 9)
+        s = scores[:, i].copy()  # (E, 9)
         if i > 0:
             clash_t = (t_key[:, i, :, None] == taken_t[:, None, :i]).any(-1)
             clash_m = (m_key[:, i, :, None] == taken_m[:, None, :i]).any(-1)
             clash = clash_t | clash_m
             clash[:, 0] = False  # staying put never collides with a teammate's move
-            s = torch.where(clash, torch.full_like(s, neg), s)
+            s = np.where(clash, neg, s)
         if sample:
-            a = torch.multinomial(torch.softmax(s, -1), 1, generator=generator).squeeze(-1)
+            import torch
+
+            probs = torch.softmax(torch.from_numpy(s), -1)
+            a = torch.multinomial(probs, 1, generator=generator).squeeze(-1).numpy()
         else:
             a = s.argmax(-1)
         chosen[:, i] = a
         moving = a != 0
-        row = torch.arange(e)
-        taken_t[:, i] = torch.where(moving, t_key[row, i, a], torch.full_like(a, -2))
-        taken_m[:, i] = torch.where(moving, m_key[row, i, a], torch.full_like(a, -2))
-    return chosen.numpy()
+        taken_t[:, i] = np.where(moving, t_key[row, i, a], -2)
+        taken_m[:, i] = np.where(moving, m_key[row, i, a], -2)
+    return chosen

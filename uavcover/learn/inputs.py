@@ -1,0 +1,94 @@
+"""What a learned policy reads, built from the env without torch (so that planning with a
+shipped policy needs no torch import): its observation vectors, the per-action features,
+the action mask it acts under, and the pooled state its critic reads in training."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from uavcover.env.core import CoverageEnv
+from uavcover.env.features import action_features
+from uavcover.env.teammates import teammate_dim, teammate_view
+
+#: The key of the action features in a policy's input dict (the other keys are sensor
+#: sizes k >= 1): (E, n, 9, NUM_FEATURES) in agent order.
+FEATURES_KEY = -1
+
+
+def policy_obs_dims(env: CoverageEnv, teammates: bool) -> dict[int, int]:
+    """k -> length of a policy input vector (`policy_obs`)."""
+    extra = teammate_dim(env.config.near_field, env.config.far_field) if teammates else 0
+    return {g.k: g.obs_dim + extra for g in env.groups}
+
+
+def policy_obs(
+    env: CoverageEnv, teammates: bool, features: bool = False
+) -> dict[int, np.ndarray]:
+    """What a learned policy reads: k -> (E, n_k, L_k) float32, the env's observations,
+    followed by each agent's teammate view when `teammates`; with `features`, also
+    FEATURES_KEY -> (E, n, 9, F) action features (`uavcover.env.features`)."""
+    if teammates:
+        view = teammate_view(env)
+        out = {
+            g.k: np.concatenate([env.obs[g.k], view[:, g.agents]], axis=-1) for g in env.groups
+        }
+    else:
+        out = dict(env.obs)
+    if features:
+        out[FEATURES_KEY] = action_features(env)
+    return out
+
+
+def pooled_state(env: CoverageEnv, m: int = 8) -> np.ndarray:
+    """A centralized critic's view of the whole state whatever the grid, (E, 3 m^2 + 3).
+
+    The state maps (needs nothing more, blocked, agents) averaged over m x m adaptive
+    bins of the grid, then the elapsed fraction of max_steps, the fraction still to
+    cover and the fraction of the team still active.
+    """
+    e, h, w = env.num_envs, env.h, env.w
+    full = env.state()
+    maps = full[:, :-1].reshape(e, 3, h, w)
+    integral = np.zeros((e, 3, h + 1, w + 1), np.float32)
+    integral[:, :, 1:, 1:] = maps.cumsum(axis=2).cumsum(axis=3)
+    r0, r1 = _bins(h, m)
+    c0, c1 = _bins(w, m)
+    box = (
+        integral[:, :, r1[:, None], c1[None, :]]
+        - integral[:, :, r0[:, None], c1[None, :]]
+        - integral[:, :, r1[:, None], c0[None, :]]
+        + integral[:, :, r0[:, None], c0[None, :]]
+    )
+    box /= ((r1 - r0)[:, None] * (c1 - c0)[None, :]).astype(np.float32)
+    out = np.empty((e, 3 * m * m + 3), np.float32)
+    out[:, : 3 * m * m] = box.reshape(e, -1)
+    out[:, -3] = full[:, -1]
+    out[:, -2] = env.remaining / np.maximum(env.needed_total, 1)
+    out[:, -1] = env.active.sum(axis=1) / env.n
+    return out
+
+
+def pooled_cell(env: CoverageEnv, m: int = 8) -> np.ndarray:
+    """(E, n) int64: the m x m bin (row * m + col) of each agent's cell (`pooled_state`)."""
+    _, r1 = _bins(env.h, m)
+    _, c1 = _bins(env.w, m)
+    row = np.searchsorted(r1, env.pos[..., 0], side="right")
+    col = np.searchsorted(c1, env.pos[..., 1], side="right")
+    return np.minimum(row, m - 1) * m + np.minimum(col, m - 1)
+
+
+def _bins(length: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Adaptive-pooling bin edges [lo, hi) of a length into m bins (never empty)."""
+    a = np.arange(m)
+    return (a * length) // m, -((-(a + 1) * length) // m)
+
+
+def moves_first(mask: np.ndarray) -> np.ndarray:
+    """The learned policies' action mask (..., 9): stay only when no move is valid.
+
+    Staying never uncovers a cell, and a greedy policy that picks it once sees the same
+    observation again and stays for ever; the shield may still fall back to stay.
+    """
+    out = mask.copy()
+    out[..., 0] = ~mask[..., 1:].any(axis=-1)
+    return out
