@@ -77,3 +77,20 @@ def test_train_cli_bad_input_exits_2(tmp_path) -> None:
         )
         assert result.exit_code == 2 and says in result.output, result.output
     assert not any((tmp_path / d).exists() for d in "xyz")
+
+
+def test_bench_train_json_has_its_fields() -> None:
+    result = runner.invoke(app, ["bench", "train", "--episodes", "64", "--envs", "32", "--json"])
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.output)
+    for key in ("agent_steps_per_s", "collect_s", "update_s", "collect_share", "agent_steps"):
+        assert key in report, key
+    assert report["agent_steps"] > 0 and report["agent_steps_per_s"] > 0
+    assert 0 < report["collect_share"] < 1
+    assert report["collect_s"] + report["update_s"] <= report["wall_s"] + 1e-6
+    assert report["settings"]["envs"] == 32 and report["settings"]["algo"] == "emac-ppo"
+
+
+def test_bench_train_refuses_a_bad_budget() -> None:
+    result = runner.invoke(app, ["bench", "train", "--episodes", "0"])
+    assert result.exit_code == 2 and "--episodes" in result.output

@@ -28,6 +28,9 @@ import torch.nn.functional as F
 
 from uavcover.env.config import RewardWeights
 from uavcover.env.features import FEATURES, NUM_FEATURES
+from uavcover.env.observe import obs_dim
+from uavcover.env.teammates import teammate_dim
+from uavcover.errors import ConfigError
 from uavcover.learn.common import (
     FEATURES_KEY,
     PPO_TRAINING,
@@ -52,6 +55,7 @@ from uavcover.learn.networks import (
     far_field_slices,
     scatter_groups,
 )
+from uavcover.learn.tasks import GENERAL_SENSORS, draw_task
 from uavcover.learn.triplet import sample_triplets, triplet_loss
 
 #: index of the `assigned` action feature (the imitation target)
@@ -78,6 +82,11 @@ class EmacConfig(ActorCriticSettings):
     far_flags: bool = False
     """the embeddings also read one flag per far-field bin: "still holds a cell to cover"
     (derived from the observation; `networks.EmacActor`). False: the paper's input"""
+    task_mix: str = "none"
+    """"general": every batch draws a randomized task (`learn.tasks`: sides 12-64, areas
+    with L, U and holes, teams of 1-8 with mixed sensors 3-11, obstacles, wind, delay,
+    dropout) for one policy that plans any mission; needs action_features and
+    pooled_critic. "none": the run's own task (the greedy curve always uses it)"""
     imitation_coef: float = 0.0
     """weight of a warm-start imitation loss: -log of the probability the actor gives the
     moves toward the target frontier's coordinated assignment picks for the agent (the
@@ -102,12 +111,13 @@ class EmacConfig(ActorCriticSettings):
         base = dict(
             PPO_TRAINING,
             far_flags=True,
-            teammates=True,
             agent_state=True,
             action_features=True,
             pooled_critic=True,
+            critic_hidden=64,
             imitation_coef=1.0,
             imitation_episodes=4096,
+            entropy_coef=0.002,
             envs=256,
             rewards=RewardWeights(step_cost=0.05),
         )
@@ -155,8 +165,22 @@ def train(
         if config.far_flags
         else None
     )
+    mixed = config.task_mix == "general"
+    if mixed:
+        if not (config.action_features and config.pooled_critic):
+            raise ConfigError(
+                "task_mix", "general needs action_features=true and pooled_critic=true"
+            )
+        sensors = list(GENERAL_SENSORS)
+        extra = teammate_dim(task.near_field, task.far_field) if config.teammates else 0
+        obs_dims = {k: obs_dim(k, task.near_field, task.far_field) + extra for k in sensors}
+        if config.far_flags:
+            far = far_field_slices(sensors, task.near_field, task.far_field)
+        task_rng = np.random.default_rng([config.seed, 7])
+    else:
+        obs_dims = rollout.obs_dims
     actor = EmacActor(
-        rollout.obs_dims,
+        obs_dims,
         config.embed_dim,
         config.hidden,
         far_fields=far,
@@ -171,6 +195,7 @@ def train(
     params = list(actor.parameters()) + list(critic.parameters())
     optim = torch.optim.Adam(params, lr=config.lr, eps=1e-5)  # one optimizer, clipped apart
     act = make_act(actor, groups, n, gen)
+    home_groups = groups  # the run's own task, which the greedy curve evaluates
     norm = RunningNorm()
     curve = Curve()
     episodes = agent_steps = 0
@@ -183,6 +208,8 @@ def train(
             break
         # evaluate (the paper's curve: greedy episodes every eval_every training episodes)
         if episodes >= next_eval:
+            if mixed:
+                act = make_act(actor, home_groups, task.agents, gen)
             curve.evaluate(act, task, config, episodes)
             next_eval += config.eval_every
 
@@ -190,11 +217,24 @@ def train(
 
         # collect rollout: one batch of E episodes played to the end
         tick = time.perf_counter()
-        batch = rollout.collect(act, seed=config.seed * 1_000_003 + iteration * config.envs)
+        if mixed:  # this batch's task
+            drawn = draw_task(task_rng, config.rewards, agent_steps=config.envs * 300)
+            rollout = Rollout(
+                drawn.task,
+                drawn.envs,
+                with_state=True,
+                teammates=config.teammates,
+                features=True,
+                pooled=True,
+                map_spec=drawn.spec,
+            )
+            groups, n = rollout.groups, drawn.task.agents
+            act = make_act(actor, groups, n, gen)
+        batch = rollout.collect(act, seed=config.seed * 1_000_003 + iteration * 256)
         tock = time.perf_counter()
         collect_s += tock - tick
         iteration += 1
-        episodes += config.envs
+        episodes += rollout.env.num_envs
         agent_steps += batch.agent_steps
 
         # compute returns and advantages
@@ -233,6 +273,8 @@ def train(
         )
         if progress is not None:
             progress(stats)
+    if mixed:
+        act = make_act(actor, home_groups, task.agents, gen)
     curve.evaluate(act, task, config, episodes)
     nets = {"actor": actor, "critic": critic}
     wall_s = time.perf_counter() - start

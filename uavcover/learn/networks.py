@@ -16,6 +16,9 @@ from torch import nn
 from uavcover.env.actions import NUM_ACTIONS
 
 NEG_INF = -1e9  # logit of a masked action (finite, so that masked entropies stay finite)
+#: The features' linear path to the logits is scaled so that Adam's steps (about lr per
+#: weight) move a logit by a few units within a few hundred updates.
+_DIRECT_SCALE = 8.0
 
 
 def mlp(sizes: list[int], out_gain: float = 1.0) -> nn.Sequential:
@@ -44,7 +47,7 @@ class EmacActor(nn.Module):
     None: the observation alone (the paper).
     action_features: F > 0 scores each of the 9 actions from the embedding and that
     action's planner features (`uavcover.env.features`, (..., 9, F)): the logit of action
-    a is v . tanh(A emb + B phi_a) + u . phi_a + c, one shared head over every agent and
+    a is MLP(tanh(A emb + B phi_a)) + u . phi_a, one shared head over every agent and
     action.
     0: the paper's head (embedding -> 9 logits).
     """
@@ -71,14 +74,14 @@ class EmacActor(nn.Module):
         )
         self.action_features = int(action_features)
         if self.action_features:
-            # one hidden layer per action, from the embedding (computed once per agent) and
-            # the action's features: 9 actions cost 9 small products, not 9 actor passes
+            # the first layer sums a part from the embedding (computed once per agent) and
+            # one from the action's features, so 9 actions cost 9 small products there
             self.from_embed = nn.Linear(embed_dim, hidden)
             self.from_features = nn.Linear(self.action_features, hidden)
             for lin in (self.from_embed, self.from_features):
                 nn.init.orthogonal_(lin.weight, np.sqrt(2))
                 nn.init.zeros_(lin.bias)
-            self.actor = mlp([hidden, 1], out_gain=0.01)
+            self.actor = mlp([hidden, hidden, 1], out_gain=0.01)
             # and a linear path from the features to the logit, which imitation and the
             # policy gradient can scale fast (a strong feature needs a logit gap of ~5)
             self.direct = nn.Linear(self.action_features, 1, bias=False)
@@ -109,7 +112,7 @@ class EmacActor(nn.Module):
             if features is None:
                 raise ValueError("this actor scores actions from their features; pass them")
             h = torch.tanh(self.from_embed(emb)[..., None, :] + self.from_features(features))
-            out = (self.actor(h) + self.direct(features)).squeeze(-1)
+            out = (self.actor(h) + _DIRECT_SCALE * self.direct(features)).squeeze(-1)
         else:
             out = self.actor(emb)
         if mask is not None:
