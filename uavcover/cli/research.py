@@ -68,6 +68,47 @@ def bench_train(
     print_bench_train(report)
 
 
+@bench_app.command("families")
+def bench_families(
+    planner: Annotated[
+        list[str] | None,
+        typer.Option(help="Planner to run (repeatable; default emac, frontier, nrl, lawnmower)."),
+    ] = None,
+    trials: Annotated[int, typer.Option(help="Paired trials per family.")] = 100,
+    seed: Annotated[int, typer.Option(help="Seed of the first trial (held out: not 0-99).")] = 5000,
+    policy: Annotated[
+        str | None, typer.Option(help="Checkpoint for the learned planners (default builtin).")
+    ] = None,
+    family: Annotated[
+        list[str] | None, typer.Option(help="Only families whose name contains this.")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Every planner on every task family (paired seeds); print a Markdown table."""
+    from uavcover.planners.base import planner_info, planner_names
+    from uavcover.planners.families import markdown_table, run_families
+
+    names = planner or ["emac", "frontier", "nrl", "lawnmower"]
+    known = planner_names()
+    for name in names:
+        if name not in known:
+            fail(f"unknown planner {name!r}; use one of: {', '.join(known)}")
+    if trials < 1:
+        fail("--trials must be at least 1")
+    options = {
+        n: {"policy": policy} for n in names if policy is not None and planner_info(n).learned
+    }
+    try:
+        rows = run_families(names, trials, seed, options, family)
+    except InputError as err:
+        fail(str(err))
+    if as_json:
+        typer.echo(json.dumps({"rows": rows, "trials": trials, "seed": seed}))
+        return
+    typer.echo(f"families: {trials} paired trials each from seed {seed}; planners {names}")
+    typer.echo(markdown_table(rows))
+
+
 @app.command("eval")
 def eval_(
     planner: Annotated[
