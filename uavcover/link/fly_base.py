@@ -109,6 +109,8 @@ class FlightVehicle:
     last_move_pos: tuple[float, float] | None = None
     returning: bool = False
     """Sent home to keep its battery reserve (`Flight._check_reserve`)."""
+    held: bool = False
+    """Told to hold (static: its route crossed a sensed obstacle) until its next mission."""
     homing: str = ""
     """How it was sent home: "rtl" (straight), "mission" (a way home over free cells in
     `items`), "" not sent. `Flight._guard_homing` re-routes it when that crosses a

@@ -26,6 +26,7 @@ do: the return from where a re-plan leaves a vehicle is not the first plan's ret
 
 from __future__ import annotations
 
+import concurrent.futures
 import math
 import time
 from typing import Any
@@ -33,11 +34,11 @@ from typing import Any
 import numpy as np
 
 from uavcover.env.rollout import collect
-from uavcover.errors import MissionError
+from uavcover.errors import LinkError, MissionError
 from uavcover.link import commands as cmd
 from uavcover.link import mission as mc
 from uavcover.link.envstate import flight_env
-from uavcover.link.fly_base import Flight, FlightVehicle
+from uavcover.link.fly_base import TICK_S, Flight, FlightVehicle
 from uavcover.mission.items import (
     VehicleMission,
     build_items,
@@ -61,6 +62,7 @@ class StaticFlight(Flight):
         self._discovery_seen = 0  # the discovery version the routes were last checked at
         self._discovery_replans = 0
         self._other_replans = 0  # for losses and leftovers, against FlyOptions.max_replans
+        self._lost_meanwhile: list[FlightVehicle] = []  # lost while a re-plan was computed
 
     def _choose_planner(self) -> tuple[str, Any]:
         return self.options.planner or self.mission.planners[0], None
@@ -69,6 +71,8 @@ class StaticFlight(Flight):
         self._start_static()
 
     def on_active(self, alive: list[FlightVehicle], newly_lost: list[FlightVehicle]) -> str | None:
+        newly_lost = newly_lost + self._lost_meanwhile
+        self._lost_meanwhile = []
         if self.discovery.version != self._discovery_seen:
             self._discovery_seen = self.discovery.version
             blocked = [v for v in alive if not v.done and self.route_crosses(v)]
@@ -113,6 +117,7 @@ class StaticFlight(Flight):
 
     def _hold(self, v: FlightVehicle, why: str = "its route crosses a sensed obstacle") -> None:
         cmd.set_mode(v.link, v.sysid, "HOLD")
+        v.held = True  # until its next mission starts
         self.log.say(f"{v.vehicle_id}: hold ({why})", "warning")
 
     def _start_static(self) -> None:
@@ -146,7 +151,7 @@ class StaticFlight(Flight):
             cmd.arm_for_flight(v.link, v.sysid)
             self.log.say(f"{v.vehicle_id}: armed")
         cmd.start_mission(v.link, v.sysid)
-        v.done = False
+        v.done, v.held = False, False
         # progress counts from the new mission: a vehicle that waited on the ground for
         # it has not moved for a while, and that is not a stall
         if v.state.fix is not None:
@@ -161,14 +166,15 @@ class StaticFlight(Flight):
             + ", ".join(v.vehicle_id for v in alive),
             "warning",
         )
-        # Planning takes the ground seconds (tens of flight seconds at a simulator's
-        # speed-up) in which nobody watches the routes: the whole team holds meanwhile,
-        # or a vehicle could fly on into what its sensor reports during the planning.
-        flying = [v for v in alive if v.airborne and not v.state.on_ground and not v.returning]
-        self._each(lambda v: self._hold(v, "while the team is re-planned"), flying)
-        self._tick()  # what was sensed up to the hold is in the plan
+        used, episodes = self._plan_while_watching(alive)
+        gone = [v.vehicle_id for v in alive if v.lost]
+        if gone:  # its share is in this plan: plan again without it (next tick)
+            self.log.say(
+                f"re-plan {self.result.replans} dropped: {', '.join(gone)} lost while planning",
+                "warning",
+            )
+            return
         known = self.discovery.known_site()
-        used, episodes = self._replan_paths(alive)
         missions = []
         for v, path in zip(alive, episodes.paths(0), strict=True):
             launch = self.mission.team[v.index].launch
@@ -213,6 +219,28 @@ class StaticFlight(Flight):
                 f"{v.state.battery_pct:.0f} % = {left:.0f} s above the reserve: {fits}",
                 "info" if share_s <= left else "warning",
             )
+
+    def _plan_while_watching(self, alive: list[FlightVehicle]) -> tuple[str, Any]:
+        """`_replan_paths` in a worker thread while this one keeps the watch: planning
+        takes ground seconds (tens of flight seconds at a simulator's speed-up), and a
+        vehicle flying its old route meanwhile must still be held when what its sensor
+        reports crosses it (two vehicles once flew into such obstacles mid-re-plan)."""
+        with concurrent.futures.ThreadPoolExecutor(1) as pool:
+            fut = pool.submit(self._replan_paths, alive)
+            seen = self.discovery.version
+            while not fut.done():
+                self._tick()
+                self._lost_meanwhile += self._check_losses()
+                if self.discovery.version != seen:
+                    seen = self.discovery.version
+                    for v in alive:
+                        if not (v.lost or v.done or v.held) and self.route_crosses(v):
+                            try:
+                                self._hold(v, "its route crosses a sensed obstacle; re-planning")
+                            except LinkError as err:
+                                self._lose(v, str(err))
+                time.sleep(TICK_S)
+            return fut.result()
 
     def _replan_paths(self, alive: list[FlightVehicle]) -> tuple[str, Any]:
         """Plan the uncovered cells among `alive` with the flown planner; if its plan does
