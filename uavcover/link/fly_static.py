@@ -63,6 +63,7 @@ class StaticFlight(Flight):
         self._discovery_replans = 0
         self._other_replans = 0  # for losses and leftovers, against FlyOptions.max_replans
         self._lost_meanwhile: list[FlightVehicle] = []  # lost while a re-plan was computed
+        self._replan_first: str | None = None  # the planner whose re-plan last covered all
 
     def _choose_planner(self) -> tuple[str, Any]:
         return self.options.planner or self.mission.planners[0], None
@@ -250,6 +251,10 @@ class StaticFlight(Flight):
         names = [self.planner_name] + [
             n for n in [*self.mission.planners, "frontier"] if n != self.planner_name
         ]
+        if self._replan_first is not None:
+            # the planner that last covered the rest goes first: one whose plans left
+            # cells unseen is not rolled out again before it (each costs seconds)
+            names = [self._replan_first, *names]
         best = None
         for name in dict.fromkeys(names):
             env = flight_env(
@@ -265,6 +270,7 @@ class StaticFlight(Flight):
             if best is None or left < best[0]:
                 best = (left, name, collect(env, np.array([env.t])))
             if left == 0:
+                self._replan_first = name
                 break
             self.log.say(
                 f"re-plan {self.result.replans} with {name} leaves {left} cells unseen after "
