@@ -15,9 +15,11 @@ re-plan (it is armed and sent up again) if it has `RELAUNCH_MIN_PCT` of its batt
 
 Sensed obstacles (`discovery`): whenever the vehicles sense something new, every vehicle
 whose remaining route (the legs still to fly and the return home) enters a sensed cell is
-told to hold, and a re-plan (up to `max_discovery_replans` of them) routes the team around
+told to hold, and a re-plan (up to `MAX_DISCOVERY_REPLANS` of them) routes the team around
 what is now known: the env's blocked map holds the sensed cells, and the safety check
-refuses a leg through a sensed surface as it refuses one through a no-fly zone.
+refuses a leg through a sensed surface as it refuses one through a no-fly zone. Every
+re-plan is computed in a worker thread while this one keeps the watch (holding any
+vehicle whose old route crosses what is sensed meanwhile).
 
 Every re-plan's path ends with a way home over free cells where the straight return
 would cross a no-fly zone or a sensed obstacle (`route.route_home`), as the first plan's
