@@ -78,6 +78,16 @@ def test_signed_flight(tmp_path):
     key = bytes(range(32)).hex()
     o = _fly(tmp_path, "--time-limit", "40", env={"UAVCOVER_SIGNING_KEY": key})
     assert not o["losses"] and o["covered_fraction"] > 0.2
+    # the key is in no message, metadata record or attachment of the log
+    from mcap.reader import make_reader
+
+    with open(o["log"], "rb") as f:
+        reader = make_reader(f)
+        texts = [m.data for _, _, m in reader.iter_messages()]
+        texts += [json.dumps(m.metadata).encode() for m in reader.iter_metadata()]
+        texts += [a.data for a in reader.iter_attachments()]
+    assert len(texts) > 100
+    assert not [t for t in texts if key.encode() in t or bytes(range(32)) in t]
 
 
 @pytest.mark.parametrize(
