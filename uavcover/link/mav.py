@@ -32,31 +32,36 @@ M = mavlink
 #: the value only in the param's description; pymavlink has no constant for it).
 FORCE_ARM_MAGIC = 21196
 
-# PX4 custom_mode = (sub_mode << 24) | (main_mode << 16) (px4_custom_mode.h).
+# PX4 custom_mode = (sub_mode << 24) | (main_mode << 16) (px4_custom_mode.h), the
+# (main, sub) pairs from pymavlink's table of them (mavutil.px4_map: name -> (base_mode,
+# main, sub)); PX4's HOLD is its AUTO_LOITER. READY (AUTO_READY, 4 / 1) is missing there.
+_PX4 = {name: (main, sub) for name, (_, main, sub) in mavutil.px4_map.items()}
 PX4_MODES: dict[str, tuple[int, int]] = {
-    "MANUAL": (1, 0),
-    "ALTCTL": (2, 0),
-    "POSCTL": (3, 0),
+    "MANUAL": _PX4["MANUAL"],
+    "ALTCTL": _PX4["ALTCTL"],
+    "POSCTL": _PX4["POSCTL"],
     "READY": (4, 1),
-    "TAKEOFF": (4, 2),
-    "HOLD": (4, 3),
-    "MISSION": (4, 4),
-    "RTL": (4, 5),
-    "LAND": (4, 6),
-    "ACRO": (5, 0),
-    "OFFBOARD": (6, 0),
-    "STABILIZED": (7, 0),
+    "TAKEOFF": _PX4["TAKEOFF"],
+    "HOLD": _PX4["LOITER"],
+    "MISSION": _PX4["MISSION"],
+    "RTL": _PX4["RTL"],
+    "LAND": _PX4["LAND"],
+    "ACRO": _PX4["ACRO"],
+    "OFFBOARD": _PX4["OFFBOARD"],
+    "STABILIZED": _PX4["STABILIZED"],
 }
-# ArduCopter custom_mode is a plain number; GUIDED plays the part of PX4's OFFBOARD.
+# ArduCopter custom_mode is a plain number (pymavlink's mavutil.mode_mapping_acm names
+# them); GUIDED plays the part of PX4's OFFBOARD, and takeoff is flown in GUIDED.
+_ACM = {name: number for number, name in mavutil.mode_mapping_acm.items()}
 ARDUPILOT_MODES: dict[str, int] = {
-    "STABILIZE": 0,
-    "ALT_HOLD": 2,
-    "MISSION": 3,  # AUTO
-    "OFFBOARD": 4,  # GUIDED
-    "HOLD": 5,  # LOITER
-    "RTL": 6,
-    "LAND": 9,
-    "TAKEOFF": 4,  # takeoff is flown in GUIDED
+    "STABILIZE": _ACM["STABILIZE"],
+    "ALT_HOLD": _ACM["ALT_HOLD"],
+    "MISSION": _ACM["AUTO"],
+    "OFFBOARD": _ACM["GUIDED"],
+    "HOLD": _ACM["LOITER"],
+    "RTL": _ACM["RTL"],
+    "LAND": _ACM["LAND"],
+    "TAKEOFF": _ACM["GUIDED"],
 }
 
 
