@@ -118,6 +118,9 @@ def test_upload_verify_and_fly_on_ardupilot(ap_sim) -> None:
         st = link.discover(system_ids=[1], timeout_s=3)[1]
         assert st.autopilot == AP and st.mode == "HOLD"  # LOITER
         v = ap_sim.vehicles[0]
+        deadline = time.monotonic() + 3  # the first position may come after the heartbeat
+        while st.fix is None and time.monotonic() < deadline:
+            time.sleep(0.02)
         plan = _plan(st.fix.lat_deg, st.fix.lon_deg)
         wire = mc.for_autopilot(plan, st.autopilot, (10.0, 20.0, 0.0))  # a wrong home
         mc.upload_verified(link, 1, wire, skip_home=True)

@@ -53,6 +53,9 @@ def test_discovery_upload_verify_fly(sim):
             found = link.discover(system_ids=[i + 1], timeout_s=3)
             assert found[i + 1].autopilot == mavlink.MAV_AUTOPILOT_PX4
         link, st = links[0], links[0].vehicles[1]
+        deadline = time.monotonic() + 3  # the first position may come after the heartbeat
+        while st.fix is None and time.monotonic() < deadline:
+            time.sleep(0.02)
         items = _items(st.fix.lat_deg, st.fix.lon_deg)
         mc.upload_verified(link, 1, items)
         stored = mc.download(link, 1)
