@@ -106,6 +106,11 @@ class StaticFlight(Flight):
                 self._replan(team, "vehicle lost" if newly_lost else "missions flown")
         return None
 
+    def expects_progress(self, v: FlightVehicle) -> bool:
+        # a vehicle told to hold waits for its re-plan, which is no stall (a long re-plan
+        # at 40x once cost a held vehicle its place in the team)
+        return super().expects_progress(v) and not v.held
+
     def _able(self, alive: list[FlightVehicle]) -> list[FlightVehicle]:
         """The vehicles a re-plan may use: those in the air, and those on the ground with
         battery to spare (`RELAUNCH_MIN_PCT`) to be sent up again."""
