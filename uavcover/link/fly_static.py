@@ -203,6 +203,9 @@ class StaticFlight(Flight):
             )  # fmt: skip
         except MissionError as err:
             self.log.say(f"re-plan {self.result.replans} not uploaded: {err}", "error")
+            for v in alive:
+                if v.held:  # it keeps holding; it joins the re-plan when the others are done
+                    v.done = True
             return
         for v, m in zip(alive, missions, strict=True):
             v.items = m.items
