@@ -36,25 +36,28 @@ def _loaded(args: list[str]) -> dict[str, bool]:
 
 
 @pytest.fixture(scope="module")
-def plan_log(tmp_path_factory) -> Path:
+def planned(tmp_path_factory) -> tuple[Path, dict[str, bool]]:
+    """A plan of the classical-only mission: its log, and what the command imported."""
     out = tmp_path_factory.mktemp("startup") / "plan"
     loaded = _loaded(["plan", str(TINY), "--out", str(out), "--quiet"])
     assert (out / "plan.mcap").is_file()
-    # a mission of classical planners never loads the learned ones (nor torch)
+    return out / "plan.mcap", loaded
+
+
+def test_a_classical_plan_does_not_load_the_learned_planners(planned) -> None:
+    loaded = planned[1]
     assert not loaded["torch"] and not loaded["uavcover.learn"], loaded
-    return out / "plan.mcap"
 
 
 def test_help_imports_no_heavy_library() -> None:
     assert not any(_loaded(["--help"]).values())
 
 
-def test_inspect_does_not_import_torch(plan_log: Path) -> None:
-    loaded = _loaded(["inspect", str(plan_log)])
+def test_inspect_does_not_import_torch(planned) -> None:
+    loaded = _loaded(["inspect", str(planned[0])])
     assert not loaded["torch"] and not loaded["uavcover.learn"] and not loaded["sim"], loaded
 
 
-def test_the_probe_sees_torch_when_a_command_needs_it() -> None:
-    # the check above can fail: eval of a learned planner does import torch
-    args = ["eval", "--planner", "emac", "--trials", "1", "--json"]
-    assert _loaded(args)["torch"]
+def test_the_probe_sees_what_a_command_imports(planned) -> None:
+    # the checks above can fail: plan draws plans.png, so it has imported matplotlib
+    assert planned[1]["matplotlib"]
