@@ -66,6 +66,32 @@ class StaticFlight(Flight):
         self._other_replans = 0  # for losses and leftovers, against FlyOptions.max_replans
         self._lost_meanwhile: list[FlightVehicle] = []  # lost while a re-plan was computed
         self._replan_first: str | None = None  # the planner whose re-plan last covered all
+        self._warm_replanners()
+
+    def _replan_order(self) -> list[str]:
+        """The planners a re-plan tries, in order: the flown one, the mission's others,
+        frontier."""
+        names = [self.planner_name, *self.mission.planners, "frontier"]
+        return list(dict.fromkeys(names))
+
+    def _warm_replanners(self) -> None:
+        """A few steps of every re-plan planner on the ground, before anything flies:
+        compiled code (numba) is built on its first call, holding the interpreter for
+        seconds -- in the air that was a re-plan during which nobody watched the routes,
+        and two vehicles flew into what their sensors reported."""
+        for team in sorted({len(self.site.starts), 1}):
+            env = flight_env(
+                self.config, self.site, list(self.site.sensors)[:team],
+                [tuple(c) for c in self.site.starts][:team],
+                np.zeros(self.site.grid.shape, bool), 3,
+            )  # fmt: skip
+            for name in self._replan_order():
+                try:
+                    planner = self._make(name)
+                except MissionError:
+                    continue  # not buildable here (e.g. no policy): the re-plan skips it too
+                planner.reset(env)
+                env.step(planner(env))
 
     def _choose_planner(self) -> tuple[str, Any]:
         return self.options.planner or self.mission.planners[0], None
@@ -258,9 +284,7 @@ class StaticFlight(Flight):
         not cover them within max_steps, with the mission's other planners in order (then
         frontier): a field crew would rather fly another planner's full plan than one
         that leaves cells unseen. Returns (planner used, its episodes)."""
-        names = [self.planner_name] + [
-            n for n in [*self.mission.planners, "frontier"] if n != self.planner_name
-        ]
+        names = self._replan_order()
         if self._replan_first is not None:
             # the planner that last covered the rest goes first: one whose plans left
             # cells unseen is not rolled out again before it (each costs seconds)
