@@ -262,6 +262,12 @@ class StaticFlight(Flight):
         takes ground seconds (tens of flight seconds at a simulator's speed-up), and a
         vehicle flying its old route meanwhile must still be held when what its sensor
         reports crosses it (two vehicles once flew into such obstacles mid-re-plan)."""
+        # ... and yet a planner may hold the interpreter for seconds (a long compiled or
+        # C call does not let this thread run: at 30x nobody watched for 270 flight
+        # seconds, and two vehicles flew into what they had sensed). So the team holds
+        # while it is re-planned, and the watch below covers what the hold does not.
+        flying = [v for v in alive if v.airborne and not v.state.on_ground and not v.returning]
+        self._each(lambda v: self._hold(v, "while the team is re-planned"), flying)
         with concurrent.futures.ThreadPoolExecutor(1) as pool:
             fut = pool.submit(self._replan_paths, alive)
             seen = self.discovery.version
