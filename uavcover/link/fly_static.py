@@ -238,7 +238,20 @@ class StaticFlight(Flight):
             v.returning, v.homing = False, ""
         self._say_endurance(alive, missions)
         self.log.plans({name: missions})
-        self._each(self._upload_and_start, alive)
+        # Uploaded while the watch goes on: an upload to a vehicle that died meanwhile
+        # takes its full retry budget (9 s), and at 30x the others, already flying their
+        # new missions unwatched, flew into what their sensors reported in those seconds.
+        team = [v for v in alive if not v.lost]
+        self._watching([lambda v=v: self._upload_or_lose(v) for v in team], team)
+
+    def _upload_or_lose(self, v: FlightVehicle) -> None:
+        """`_upload_and_start`, a link failure making `v` lost (as `_each` does)."""
+        if v.lost:
+            return
+        try:
+            self._upload_and_start(v)
+        except LinkError as err:
+            self._lose(v, str(err))
 
     def _say_endurance(self, team: list[FlightVehicle], missions: list[VehicleMission]) -> None:
         """The plan accounts for endurance: each vehicle's share (its track at cruise) set
@@ -262,28 +275,34 @@ class StaticFlight(Flight):
         takes ground seconds (tens of flight seconds at a simulator's speed-up), and a
         vehicle flying its old route meanwhile must still be held when what its sensor
         reports crosses it (two vehicles once flew into such obstacles mid-re-plan)."""
-        # ... and yet a planner may hold the interpreter for seconds (a long compiled or
-        # C call does not let this thread run: at 30x nobody watched for 270 flight
-        # seconds, and two vehicles flew into what they had sensed). So the team holds
-        # while it is re-planned, and the watch below covers what the hold does not.
+        # The team holds while it is re-planned as well: the routes it would fly meanwhile
+        # are the ones being replaced.
         flying = [v for v in alive if v.airborne and not v.state.on_ground and not v.returning]
         self._each(lambda v: self._hold(v, "while the team is re-planned"), flying)
-        with concurrent.futures.ThreadPoolExecutor(1) as pool:
-            fut = pool.submit(self._replan_paths, alive)
+        result = self._watching([lambda: self._replan_paths(alive)], alive)[0]
+        self._lost_meanwhile += self._check_losses()  # up to the moment the plan is done
+        return result
+
+    def _watching(self, jobs: list[Any], team: list[FlightVehicle]) -> list[Any]:
+        """Run `jobs` (callables) in worker threads while this thread keeps the watch:
+        telemetry, losses, and a hold for any vehicle of `team` whose route crosses what
+        is sensed meanwhile. Their results, in order (a job's exception is raised)."""
+        with concurrent.futures.ThreadPoolExecutor(max(1, len(jobs))) as pool:
+            futs = [pool.submit(job) for job in jobs]
             seen = self.discovery.version
-            while not fut.done():
+            while not all(f.done() for f in futs):
                 self._tick()
                 self._lost_meanwhile += self._check_losses()
                 if self.discovery.version != seen:
                     seen = self.discovery.version
-                    for v in alive:
+                    for v in team:
                         if not (v.lost or v.done or v.held) and self.route_crosses(v):
                             try:
-                                self._hold(v, "its route crosses a sensed obstacle; re-planning")
+                                self._hold(v, "its route crosses a sensed obstacle")
                             except LinkError as err:
                                 self._lose(v, str(err))
                 time.sleep(TICK_S)
-            return fut.result()
+            return [f.result() for f in futs]
 
     def _replan_paths(self, alive: list[FlightVehicle]) -> tuple[str, Any]:
         """Plan the uncovered cells among `alive` with the flown planner; if its plan does
