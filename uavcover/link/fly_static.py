@@ -17,9 +17,10 @@ Sensed obstacles (`discovery`): whenever the vehicles sense something new, every
 whose remaining route (the legs still to fly and the return home) enters a sensed cell is
 told to hold, and a re-plan (up to `MAX_DISCOVERY_REPLANS` of them) routes the team around
 what is now known: the env's blocked map holds the sensed cells, and the safety check
-refuses a leg through a sensed surface as it refuses one through a no-fly zone. Every
-re-plan is computed in a worker thread while this one keeps the watch (holding any
-vehicle whose old route crosses what is sensed meanwhile).
+refuses a leg through a sensed surface as it refuses one through a no-fly zone. While
+any re-plan is computed the team holds, and the planning and the uploads run in worker
+threads while this one keeps the watch (telemetry, losses, a hold for any vehicle whose
+route crosses what is sensed meanwhile).
 
 Every re-plan's path ends with a way home over free cells where the straight return
 would cross a no-fly zone or a sensed obstacle (`route.route_home`), as the first plan's
