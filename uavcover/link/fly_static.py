@@ -204,6 +204,9 @@ class StaticFlight(Flight):
         used, episodes = self._plan_while_watching(alive)
         gone = [v.vehicle_id for v in alive if v.lost]
         if gone:  # its share is in this plan: plan again without it (next tick)
+            # however it was lost (a failed command is not a heartbeat loss), the next
+            # tick must see it as newly lost, or the held team waits for nothing
+            self._lost_meanwhile += [v for v in alive if v.lost and v not in self._lost_meanwhile]
             self.log.say(
                 f"re-plan {self.result.replans} dropped: {', '.join(gone)} lost while planning",
                 "warning",
