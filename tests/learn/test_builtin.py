@@ -11,20 +11,41 @@ from uavcover.planners import get_planner, rollout
 
 
 def test_the_shipped_policies_are_listed() -> None:
-    assert {"emac-16", "emac-het20", "emac-mission", "iac-16", "iql-16"} <= set(builtin_names())
-    assert resolve_policy("builtin") == resolve_policy("builtin:emac-mission")
+    assert {"emac", "emac-16", "iac-16", "iql-16"} <= set(builtin_names())
+    assert resolve_policy("builtin") == resolve_policy("builtin:emac")
+    assert resolve_policy("builtin:emac").suffix == ".npz"  # plans without torch
+
+
+def test_the_generalist_completes_a_64x64_instance_with_8_agents() -> None:
+    import uavcover.learn  # noqa: F401  (registers the learned planners)
+    from uavcover.planners.families import timeout_for
+
+    task = TaskConfig(size=64, agents=8, max_steps=timeout_for(64, 64, (7,) * 8))
+    ep = rollout(CoverageEnv(task, 2), get_planner("emac"), seeds=5000)
+    assert ep.coverage.min() == 1.0 and ep.collisions.sum() == 0
+
+
+def test_the_generalist_covers_a_u_shaped_area() -> None:
+    import uavcover.learn  # noqa: F401  (registers the learned planners)
+    from uavcover.env.instances import MapSpec
+    from uavcover.planners.families import timeout_for, u_area
+
+    task = TaskConfig(size=24, max_steps=timeout_for(24, 24, (7, 7, 7)))
+    env = CoverageEnv(task, 4, MapSpec(area=u_area(24, 24)))
+    ep = rollout(env, get_planner("emac"), seeds=5000)
+    assert ep.coverage.min() == 1.0 and ep.collisions.sum() == 0
 
 
 @pytest.mark.parametrize(
     ("name", "task"),
     [
         ("emac-16", TaskConfig()),
-        ("emac-het20", TaskConfig(size=20, sensors=(7, 9, 9), max_steps=156)),
+        ("emac", TaskConfig(size=20, sensors=(7, 9, 9), max_steps=156)),
         ("iac-16", TaskConfig()),
         ("iql-16", TaskConfig()),
         ("emac-16", TaskConfig(size=(12, 30), agents=6, sensors=(5, 5, 7, 7, 9, 11))),
-        ("emac-mission", TaskConfig(size=24, sensors=(5, 5, 7), max_steps=225)),
-        ("emac-mission", TaskConfig(size=(20, 30), agents=5, sensors=(3, 5, 5, 7, 9))),
+        ("emac", TaskConfig(size=24, sensors=(5, 5, 7), max_steps=225)),
+        ("emac", TaskConfig(size=(20, 30), agents=5, sensors=(3, 5, 5, 7, 9))),
     ],
 )
 def test_builtin_policies_load_and_act(name: str, task: TaskConfig) -> None:

@@ -127,3 +127,22 @@ def test_co_located_launches_get_distinct_cells(small_text: str):
     text = small_text.replace("    launch: [47.3733, 8.5425]\n", "")
     site = build_site(parse_mission(text))
     assert len({tuple(c) for c in site.starts.tolist()}) == 2
+
+
+def _emac_covers(name: str, tmp_path: Path) -> None:
+    mission = load_mission(ROOT / "missions" / name)
+    result = plan_mission(mission, tmp_path / "out", planners=["emac", "frontier"])
+    emac = result.runs["emac"]
+    assert emac.completed and emac.coverage == 1.0, (name, emac.row())
+
+
+@pytest.mark.parametrize(
+    "name", sorted(p.name for p in EXAMPLES if p.name != "large.yaml")
+)
+def test_the_builtin_emac_covers_every_shipped_mission(tmp_path: Path, name: str):
+    _emac_covers(name, tmp_path)
+
+
+@pytest.mark.slow
+def test_the_builtin_emac_covers_the_large_mission(tmp_path: Path):
+    _emac_covers("large.yaml", tmp_path)

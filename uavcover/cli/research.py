@@ -85,6 +85,7 @@ def bench_families(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Every planner on every task family (paired seeds); print a Markdown table."""
+    import uavcover.learn  # noqa: F401  (registers the learned planners: emac, iac, iql)
     from uavcover.planners.base import planner_info, planner_names
     from uavcover.planners.families import markdown_table, run_families
 

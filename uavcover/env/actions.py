@@ -1,4 +1,5 @@
-"""The nine actions, in the fixed index order of DESIGN.md, and wind's neighbour table.
+"""The nine actions, in their fixed index order (the README's task table), and wind's
+neighbour table.
 
 Rows grow southwards (row 0 is the north edge); columns grow eastwards.
 """

@@ -1,7 +1,8 @@
 """The coverage task's settings, with the project's defaults in one place.
 
 The paper ("Unknown Environment Coverage Task", "Environmental Factors") leaves several
-numbers open; DESIGN.md's task table fixes them, and `TaskConfig` is that table in code.
+numbers open; the project fixes them here (the README's "The coverage task" lists them),
+and `TaskConfig` is that table in code.
 Every evaluation report prints `TaskConfig.describe()`.
 """
 
@@ -50,7 +51,7 @@ class RewardWeights:
 
 @dataclass(frozen=True)
 class TaskConfig:
-    """One coverage task. Defaults are DESIGN.md's task table; units are cells and steps.
+    """One coverage task. Defaults are the project's task table; units are cells and steps.
 
     size:             grid rows x columns (an int means square M x M).
     agents:           team size n.

@@ -1,6 +1,6 @@
 """The batched coverage environment: E environments stepped at once, state as arrays.
 
-Rules (DESIGN.md, "The task"):
+Rules (the README's "The coverage task" summarises them):
 
 - A step moves every active agent by its action (9 actions, `actions.DELTAS`). Wind
   first replaces a move by a neighbouring direction with probability p.

@@ -45,6 +45,9 @@ elapsed fraction of max_steps. Invalid actions get zeros (the mask removes them)
 
 The length `NUM_FEATURES` does not depend on the grid or the team, so one policy serves
 any area and team size.
+
+One module over 400 lines on purpose: the compiled kernels share their scratch arrays
+and the BFS and assignment helpers only make sense together.
 """
 
 from __future__ import annotations

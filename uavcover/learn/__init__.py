@@ -2,14 +2,14 @@
 and IQL, their training loops, checkpoints, and the policies shipped as package data.
 
 Importing this package registers the learned planners with `uavcover.planners`:
-`emac` (EMAC checkpoints; default `builtin:emac-16`), `iac` and `iql`.
+`emac` (EMAC checkpoints; default `builtin:emac`, the generalist), `iac` and `iql`.
 """
 
 from uavcover.learn.policy import LearnedPlanner, builtin_names, resolve_policy
 from uavcover.planners import register
 
 
-def _emac(policy: str = "builtin:emac-16", **options) -> LearnedPlanner:
+def _emac(policy: str = "builtin:emac", **options) -> LearnedPlanner:
     return LearnedPlanner(policy, name="emac", **options)
 
 

@@ -137,7 +137,7 @@ class ActorCriticSettings(RunSettings):
 
 
 #: The training settings the ppo presets share (emac-ppo, iac-ppo): what MAPPO found to
-#: matter (shared/references/rl.md, section 3), on top of GAE and the clipped surrogate.
+#: matter (Yu et al. 2022, arXiv:2103.01955), on top of GAE and the clipped surrogate.
 PPO_TRAINING: dict[str, Any] = dict(
     variant="ppo",
     epochs=4,

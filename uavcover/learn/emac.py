@@ -6,13 +6,17 @@ state with loss (R_t - V(s_t))^2; the shared actor on per-sensor-type embeddings
 -log pi(u|o) A + entropy bonus, A = R_t - V(s_t); the triplet loss on the embeddings; one
 pass of mini-batch updates at the end of each batch of episodes.
 
-The stronger variant (`variant="ppo"`, named `emac-ppo`) keeps the architecture and the
-triplet loss and adds what MAPPO found to matter (shared/references/rl.md, section 3):
+The shipped variant (`variant="ppo"`, named `emac-ppo`) keeps the architecture and the
+triplet loss and adds what MAPPO found to matter (Yu et al. 2022, arXiv:2103.01955):
 GAE(lambda) advantages, PPO's clipped surrogate over a few epochs, value normalization,
-and an agent-specific global state for the critic (the state plus the agent's own cell);
-and two inputs the paper's agents do not have, each of which took the greedy completion
-time down on the default task (docs/learning.md): per far-field bin a flag "still holds a
-cell to cover" (`far_flags`), and where the teammates are (`teammates`).
+and an agent-specific state for the critic; the actor scores each action from its
+embedding and that action's planner features (`uavcover.env.features`), warm-started by
+imitating the moves toward frontier's coordinated assignment; the critic reads the state
+pooled to 8 x 8 bins, so `task_mix="general"` can train one policy on randomized tasks.
+docs/learning.md says what each choice did to the completion time.
+
+One file over 400 lines on purpose: the loop, its update and their helpers read top to
+bottom as one algorithm (the CleanRL layout), and splitting them would scatter it.
 """
 
 from __future__ import annotations
@@ -79,6 +83,8 @@ class EmacConfig(ActorCriticSettings):
     """actor hidden width"""
     critic_hidden: int = 128
     """critic hidden width"""
+    bf16: bool = False
+    """run the update's forward passes in bfloat16 (torch.autocast on the CPU)"""
     far_flags: bool = False
     """the embeddings also read one flag per far-field bin: "still holds a cell to cover"
     (derived from the observation; `networks.EmacActor`). False: the paper's input"""
@@ -92,7 +98,13 @@ class EmacConfig(ActorCriticSettings):
     moves toward the target frontier's coordinated assignment picks for the agent (the
     `assigned` action feature); needs action_features. 0: none"""
     imitation_episodes: int = 0
-    """the imitation weight decays linearly to 0 over this many episodes"""
+    """the imitation weight decays linearly over this many episodes ..."""
+    imitation_floor: float = 0.0
+    """... to this weight, kept for the rest of the run (a pull toward the teacher that
+    lets the policy gradient change its ties and close calls, not undo it)"""
+    keep_best: bool = False
+    """the returned actor is the one with the best greedy evaluation of the run (the
+    curve's seeds, disjoint from training and from held-out evaluation seeds)"""
     # triplet loss (Sermanet et al. 2018 defaults where the paper is silent)
     triplet_coef: float = 0.01
     """weight of the triplet loss in the total loss"""
@@ -117,6 +129,10 @@ class EmacConfig(ActorCriticSettings):
             critic_hidden=64,
             imitation_coef=1.0,
             imitation_episodes=4096,
+            imitation_floor=0.1,
+            keep_best=True,
+            eval_every=2048,
+            eval_episodes=100,
             entropy_coef=0.002,
             envs=256,
             rewards=RewardWeights(step_cost=0.05),
@@ -203,6 +219,7 @@ def train(
     start = time.perf_counter()
     iteration = 0
     collect_s = update_s = 0.0  # wall time in collection, and in returns plus update
+    best: tuple[float, dict[str, torch.Tensor]] | None = None
     while episodes < config.episodes:
         if config.time_limit_s is not None and time.perf_counter() - start > config.time_limit_s:
             break
@@ -211,6 +228,7 @@ def train(
             if mixed:
                 act = make_act(actor, home_groups, task.agents, gen)
             curve.evaluate(act, task, config, episodes)
+            best = _keep_if_best(curve, actor, best, config)
             next_eval += config.eval_every
 
         anneal(optim, config, episodes)
@@ -253,8 +271,10 @@ def train(
         if config.value_norm:
             norm.update(returns)
         imitate = 0.0
-        if config.imitation_coef > 0 and episodes < config.imitation_episodes:
-            imitate = config.imitation_coef * (1.0 - episodes / config.imitation_episodes)
+        if config.imitation_coef > 0:
+            left = max(0.0, 1.0 - episodes / max(config.imitation_episodes, 1))
+            floor = config.imitation_floor
+            imitate = floor + (config.imitation_coef - floor) * left
         stats = _update(
             actor, critic, optim, data, batch, adv, returns, norm, gen, config, imitate
         )
@@ -276,9 +296,24 @@ def train(
     if mixed:
         act = make_act(actor, home_groups, task.agents, gen)
     curve.evaluate(act, task, config, episodes)
+    best = _keep_if_best(curve, actor, best, config)
+    if best is not None:
+        actor.load_state_dict(best[1])
     nets = {"actor": actor, "critic": critic}
     wall_s = time.perf_counter() - start
     return TrainResult(nets, ("actor",), curve, episodes, agent_steps, wall_s, config)
+
+
+def _keep_if_best(curve: Curve, actor: EmacActor, best, config: EmacConfig):
+    """(completion, actor state) of the best evaluation so far, when keep_best; the curve's
+    last row is the newest evaluation."""
+    if not config.keep_best:
+        return None
+    row = curve.rows[-1]
+    score = row["eval_completion"] + (1.0 - row["eval_coverage"]) * config.max_steps
+    if best is None or score < best[0]:
+        return score, {k: v.detach().clone() for k, v in actor.state_dict().items()}
+    return best
 
 
 def _flatten(batch: Batch, groups: list[tuple[int, np.ndarray]], n: int) -> dict[str, Any]:
@@ -333,15 +368,18 @@ def _gae(batch: Batch, data: dict[str, Any], values: torch.Tensor, config: EmacC
 
 def _embed_entries(actor: EmacActor, data: dict[str, Any], sel: np.ndarray) -> torch.Tensor:
     """Embeddings (len(sel), d) of the flattened entries sel."""
-    out = torch.zeros((len(sel), actor.embed_dim))
     g_of = data["g"][sel]
+    if len(data["groups"]) == 1:  # one sensor type: the entries are that type's, in order
+        k = data["groups"][0][0]
+        return actor.embed_one(k, data["obs"][k][data["local"][sel]])
+    parts, where = [], []
     for gi, (k, _) in enumerate(data["groups"]):
         rows = np.flatnonzero(g_of == gi)
         if len(rows):
-            out[torch.from_numpy(rows)] = actor.embed_one(
-                k, data["obs"][k][data["local"][sel[rows]]]
-            )
-    return out
+            parts.append(actor.embed_one(k, data["obs"][k][data["local"][sel[rows]]]))
+            where.append(rows)
+    order = np.argsort(np.concatenate(where), kind="stable")
+    return torch.cat(parts)[torch.from_numpy(order)]
 
 
 def _embed_grid(actor: EmacActor, batch: Batch, groups, tei: torch.Tensor) -> torch.Tensor:
@@ -382,9 +420,13 @@ def _update(actor, critic, optim, data, batch, adv, returns, norm, gen, config, 
         for sel in np.array_split(order, config.minibatches):
             if len(sel) == 0:
                 continue
-            emb = _embed_entries(actor, data, sel)
-            feats = data["features"][sel] if "features" in data else None
-            logits = actor.logits(emb, data["mask"][sel], feats)
+            # the forward passes in bfloat16 where asked (AMX / AVX-512 BF16 matrix units);
+            # losses, gradients' accumulation and the optimizer stay float32
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
+                emb = _embed_entries(actor, data, sel)
+                feats = data["features"][sel] if "features" in data else None
+                logits = actor.logits(emb, data["mask"][sel], feats).float()
+                value = _values(critic, data, batch, sel).float()
             logp_all = F.log_softmax(logits, dim=-1)
             logp = logp_all.gather(-1, data["actions"][sel][:, None]).squeeze(-1)
             entropy = -(logp_all.exp() * logp_all).sum(-1).mean()
@@ -394,7 +436,6 @@ def _update(actor, critic, optim, data, batch, adv, returns, norm, gen, config, 
                 pg = -torch.min(ratio * a, ratio.clamp(1 - config.clip, 1 + config.clip) * a).mean()
             else:
                 pg = -(logp * a).mean()
-            value = _values(critic, data, batch, sel)
             v_loss = F.mse_loss(value, targets[sel])
             trip = torch.zeros(())
             if config.triplet_coef > 0:

@@ -33,7 +33,7 @@ NEG_INF = -1e9  # as networks.NEG_INF (networks imports torch)
 BUILTIN_PREFIX = "builtin:"
 #: What a mission's `policy: builtin` and `eval --planner emac` mean: the generalist,
 #: trained on randomized areas, teams, sensors and factors.
-DEFAULT_BUILTIN = "builtin:emac-mission"
+DEFAULT_BUILTIN = "builtin:emac"
 
 
 def builtin_names() -> list[str]:

@@ -2,9 +2,10 @@
 
 The action mask already rules out blocked cells, corner cutting and cells held by a
 teammate; what it cannot rule out is two agents choosing moves that collide with each
-other (one target cell, or diagonals crossing at one corner). In agent order, each agent
-takes its best action (by the policy's scores) that collides with none of the moves its
-teammates already took this step; stay never collides. The classical planners resolve
+other (one target cell, or diagonals crossing at one corner). In an agent order that
+rotates with the step (so that no agent always yields), each agent takes its best action
+(by the policy's scores) that collides with none of the moves its teammates already took
+this step; stay never collides. The classical planners resolve
 the same conflicts in their steering, so both meet the evaluation rule (a collision
 deactivates the agent) on equal terms.
 """
@@ -28,9 +29,10 @@ def shielded_actions(
     """Actions (E, n) from scores (E, n, 9) (masked logits; -inf-like = invalid), a numpy
     array or a torch tensor.
 
-    greedy: each agent's highest-scoring action that does not collide with earlier agents'
-    chosen moves; sample=True draws from softmax(scores) restricted the same way, with the
-    torch.Generator `generator` (torch is imported only then).
+    greedy: in an agent order that rotates with the step, each agent's highest-scoring
+    action that does not collide with the moves chosen before it; sample=True draws from
+    softmax(scores) restricted the same way, with the torch.Generator `generator` (torch
+    is imported only then).
     """
     if not isinstance(scores, np.ndarray):
         scores = scores.detach().cpu().numpy()
@@ -47,11 +49,13 @@ def shielded_actions(
     taken_m = np.full((e, n), -1, dtype=np.int64)
     neg = np.finfo(np.float32).min
     row = np.arange(e)
-    for i in range(n):
+    # the order rotates with the step, so that no agent always yields (as planners/steer)
+    for rank in range(n):
+        i = (rank + env.t) % n
         s = scores[:, i].copy()  # (E, 9)
-        if i > 0:
-            clash_t = (t_key[:, i, :, None] == taken_t[:, None, :i]).any(-1)
-            clash_m = (m_key[:, i, :, None] == taken_m[:, None, :i]).any(-1)
+        if rank > 0:
+            clash_t = (t_key[:, i, :, None] == taken_t[:, None, :]).any(-1)
+            clash_m = (m_key[:, i, :, None] == taken_m[:, None, :]).any(-1)
             clash = clash_t | clash_m
             clash[:, 0] = False  # staying put never collides with a teammate's move
             s = np.where(clash, neg, s)

@@ -1,6 +1,6 @@
 """A per-instance lower bound on completion time, LB = max(reachability, sensor throughput).
 
-From `shared/references/rl.md` section 6, for heterogeneous sensors (agent i senses the
+Derived below for heterogeneous sensors (agent i senses the
 k_i x k_i window centred on it). F is the set of needed cells (`Instances.needed`).
 
 - Reachability: D_i = BFS steps from agent i's start over the free cells (the env's move

@@ -48,6 +48,7 @@ def _family(name: str, flags: str, area: np.ndarray | None = None, **task: Any) 
     size = task.get("size", 16)
     h, w = (size, size) if isinstance(size, int) else size
     sensors = task.get("sensors") or (7,) * task.get("agents", 3)
+    task.setdefault("agents", len(sensors))
     task.setdefault("max_steps", timeout_for(h, w, tuple(sensors)))
     return Family(name, TaskConfig(collision="deactivate", **task), flags, area)
 
@@ -134,7 +135,7 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
                 continue
             cell = f"{r['completion_time_mean']:.2f}"
             if r["coverage_mean"] < 1.0:
-                cell += f" (cov {r['coverage_mean']:.3f})"
+                cell += f" (cov {r['coverage_mean']:.4f})"
             if r["collisions_mean"] > 0:
                 cell += f" [coll {r['collisions_mean']:.2f}]"
             cells.append(cell)

@@ -1,7 +1,7 @@
 """`optimal`: the clairvoyant centralized optimum T* by a time-expanded CP-SAT model.
 
 For small instances only (OR-tools, the optional extra `uavcover[oracle]`). Following
-`shared/references/rl.md` section 6, with horizon T:
+the bound's model (`bound.py`), with horizon T:
 
 - x[i, t, p] (bool): agent i stands on free cell p after step t; exactly one p per (i, t);
   x[i, 0, start_i] = 1; cells farther than t BFS steps from start_i are left out.
