@@ -124,9 +124,10 @@ def run(algo: str, config: Any, out: Path, show_progress: bool = True) -> dict[s
         header["meta"] = meta
         export_actor(result.networks["actor"].state_dict(), plain_data(header), out / "policy.npz")
     result.curve.write_csv(out / "curve.csv")
-    plot_curves(
-        {algo: result.curve.rows}, out / "curve.png", f"{algo} on {task.height}x{task.width}"
-    )
+    title = f"{algo}: greedy on {task.height}x{task.width}"
+    if getattr(config, "task_mix", "none") != "none":
+        title += f" (trained on task mix {config.task_mix})"
+    plot_curves({algo: result.curve.rows}, out / "curve.png", title)
     summary = {"algo": algo, "config": config_dict(config), "task": task.describe(), **meta}
     (out / "train.json").write_text(json.dumps(summary, indent=2))
     return summary
