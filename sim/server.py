@@ -6,7 +6,8 @@
 
 In real-time mode (`lockstep=False`) `start()` runs a background thread that advances
 simulated time at `speedup` times the wall clock and answers packets as they arrive. One
-thread serves every vehicle: the benchmark's "one core".
+thread serves every vehicle: the benchmark's "one core". (Just over 400 lines: the UDP
+and TCP transports share the one loop that serves them.)
 
 With `PortPlan.tcp_base` each vehicle also listens on a TCP port, as ArduPilot SITL does
 on tcp:5760: up to 8 clients at once, each gets everything the vehicle sends, and what

@@ -4,6 +4,9 @@ Transport-free: `receive(datagram)` takes bytes, `outbox` collects bytes to send
 `sim.server` moves them over UDP. Two clocks: simulated time (flight, telemetry) and link
 time (protocol timers, heartbeat, link-loss), which are the same in lockstep mode and
 wall-clock seconds otherwise.
+
+Over 400 lines on purpose: the dispatch of every message a vehicle answers reads the
+one vehicle state; the modes, physics, mission and telemetry already live apart.
 """
 
 from __future__ import annotations

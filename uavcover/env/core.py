@@ -21,6 +21,9 @@ One uint8 code map per environment holds both the coverage state and the blocked
 by P cells (P >= every window radius) so that windows never need clipping. The padding is
 blocked and needs no coverage. Moves and collisions are array operations over the whole
 batch; sensing and observations are compiled loops over agents (`kernels.py`).
+
+Over 400 lines on purpose: the step's rules act on one set of state arrays, and the
+class is the env's whole public API (the PettingZoo wrapper and the features read it).
 """
 
 from __future__ import annotations

@@ -3,6 +3,9 @@ greedy evaluation, training curves (CSV + PNG) and checkpoints.
 
 Checkpoints are plain dicts of tensors and primitives, so `torch.load(path,
 weights_only=True)` opens them: {"format", "algo", "config", "task", "state", "meta"}.
+
+Over 400 lines on purpose: these are the pieces every training loop shares, and each
+algorithm file stays one readable loop because they live here.
 """
 
 from __future__ import annotations

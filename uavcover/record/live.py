@@ -11,6 +11,9 @@ puts the message on each subscribed client's queue (`backlog` messages each) and
 returns; a client that reads too slowly loses the oldest messages of its queue, and is
 dropped if even its control queue fills. The flight loop never waits on the network.
 
+Over 400 lines on purpose: the sink, the replay pacing and the SDK's quirks (late
+subscribers, the closing grace) share one server's state.
+
 A client that connects late has missed the messages published once: the area, no-fly
 zones and plans on `/mission/geojson`. The server keeps the last message of each such
 "latched" channel (schema `foxglove.GeoJSON`) and sends it again when a client
