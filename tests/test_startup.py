@@ -61,3 +61,12 @@ def test_inspect_does_not_import_torch(planned) -> None:
 def test_the_probe_sees_what_a_command_imports(planned) -> None:
     # the checks above can fail: plan draws plans.png, so it has imported matplotlib
     assert planned[1]["matplotlib"]
+
+
+def test_planning_with_the_shipped_emac_does_not_import_torch(tmp_path) -> None:
+    """The builtin EMAC acts through its numpy export (`learn/npactor.py`)."""
+    out = tmp_path / "plan"
+    mission = ROOT / "missions" / "example.yaml"
+    loaded = _loaded(["plan", str(mission), "--planner", "emac", "--out", str(out), "--quiet"])
+    assert (out / "plan.mcap").is_file()
+    assert loaded["uavcover.learn"] and not loaded["torch"], loaded

@@ -185,7 +185,9 @@ class LearnedPlanner:
             if not self.shield and not sample:
                 return logits.argmax(-1)
             if self.shield:
-                return shielded_actions(env, logits, sample=sample, generator=self.gen)
+                return shielded_actions(
+                    env, logits, sample=sample, generator=self.gen if sample else None
+                )
         else:
             import torch
 
@@ -193,7 +195,9 @@ class LearnedPlanner:
                 logits = self._logits(env)
             logits = torch.where(torch.from_numpy(mask), logits, torch.full_like(logits, NEG_INF))
             if self.shield:
-                return shielded_actions(env, logits, sample=sample, generator=self.gen)
+                return shielded_actions(
+                    env, logits, sample=sample, generator=self.gen if sample else None
+                )
             if not sample:
                 return logits.argmax(-1).numpy()
         import torch

@@ -18,8 +18,9 @@ from typing import Any
 from uavcover.mission.load import load_mission
 from uavcover.mission.plan import plan_mission
 
-#: The goals of issue 5 (seconds of wall time including start-up).
-GOALS_S = {"example": 5.0, "large": 15.0}
+#: Wall-time goals including start-up, in seconds: planning the example must take no more
+#: than 3 s (what a crew waits for at the vehicle), the large mission 15 s.
+GOALS_S = {"example": 3.0, "large": 15.0}
 
 
 def bench_plan(
