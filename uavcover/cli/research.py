@@ -249,6 +249,12 @@ def train_(
         f"({summary['agent_steps_per_s']:,.0f} agent-steps/s); greedy completion "
         f"{summary['final_eval_completion']:.2f} steps, "
         f"coverage {summary['final_eval_coverage']:.3f}"
+        + (
+            f"; kept the best, {summary['kept_eval_completion']:.2f} steps at "
+            f"{summary['kept_at_episodes']:.0f} episodes"
+            if "kept_eval_completion" in summary
+            else ""
+        )
     )
     typer.echo(f"checkpoint: {folder / 'policy.pt'}  curve: {folder / 'curve.png'}")
 

@@ -118,6 +118,13 @@ def run(algo: str, config: Any, out: Path, show_progress: bool = True) -> dict[s
         "final_eval_completion": result.curve.rows[-1]["eval_completion"],
         "final_eval_coverage": result.curve.rows[-1]["eval_coverage"],
     }
+    if getattr(config, "keep_best", False):  # the checkpoint is the best evaluation's actor
+        kept = min(
+            result.curve.rows,
+            key=lambda r: r["eval_completion"] + (1 - r["eval_coverage"]) * config.max_steps,
+        )
+        meta["kept_eval_completion"] = kept["eval_completion"]
+        meta["kept_at_episodes"] = kept["episodes"]
     save_checkpoint(out / "policy.pt", algo, config_dict(config), task, result.state(), meta)
     if algo.startswith("emac"):  # the actor as arrays: planning with it needs no torch
         header = {"algo": algo, "config": config_dict(config), "task": task.describe()}
