@@ -14,6 +14,10 @@ monitor loop, the landings and the log -- and calls a mode's hooks:
 
 The modes are `fly_static.StaticFlight` and `fly_reactive.ReactiveFlight`; `fly.fly`
 picks one by `FlyOptions.mode`.
+
+Over 400 lines on purpose: the tick that both modes run (losses, what is sensed, the
+battery reserve, relaunch, the ways home) reads and writes one team state; what stands
+alone already lives apart (`discovery.py`, `obstacles.py`, `coverage.py`, `mission.py`).
 """
 
 from __future__ import annotations
