@@ -98,3 +98,23 @@ def test_far_flags_mark_bins_that_still_hold_a_cell_to_cover() -> None:
     want = torch.relu(lin(torch.cat([x, flags], dim=-1)))
     torch.testing.assert_close(actor.embed_one(7, x), want)
     assert not torch.equal(actor.embed_one(7, x)[0], actor.embed_one(7, x)[1])
+
+
+def test_imitation_loss_value_shape_and_gradients() -> None:
+    from uavcover.learn.emac import imitation_loss
+
+    logits = torch.zeros((3, 9), requires_grad=True)
+    teacher = torch.zeros((3, 9), dtype=torch.bool)
+    teacher[0, 1] = True  # one teacher move
+    teacher[1, [2, 3]] = True  # two tied teacher moves
+    # entry 2 has no teacher move: it does not count
+    loss = imitation_loss(torch.log_softmax(logits, -1), teacher)
+    assert loss.shape == ()
+    expected = -(np.log(1 / 9) + np.log(2 / 9)) / 2
+    assert abs(float(loss.detach()) - expected) < 1e-5
+    loss.backward()
+    g = logits.grad
+    assert g[0, 1] < 0 and g[1, 2] < 0 and g[1, 3] < 0  # raising them lowers the loss
+    assert torch.all(g[2] == 0) and g[0, 0] > 0
+    none = imitation_loss(torch.zeros((2, 9)), torch.zeros((2, 9), dtype=torch.bool))
+    assert float(none) == 0.0

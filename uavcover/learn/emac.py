@@ -304,6 +304,17 @@ def train(
     return TrainResult(nets, ("actor",), curve, episodes, agent_steps, wall_s, config)
 
 
+def imitation_loss(logp_all: torch.Tensor, teacher: torch.Tensor) -> torch.Tensor:
+    """-log of the probability the actor gives the teacher's moves, averaged over the
+    entries that have any (a scalar; 0 when none has). logp_all (B, 9) log-probabilities,
+    teacher (B, 9) bool: the moves the teacher would make (several when they tie)."""
+    has = teacher.any(-1)
+    if not bool(has.any()):
+        return logp_all.new_zeros(())
+    picked = torch.logsumexp(torch.where(teacher, logp_all, torch.full_like(logp_all, NEG_INF)), -1)
+    return -picked[has].mean()
+
+
 def _keep_if_best(curve: Curve, actor: EmacActor, best, config: EmacConfig):
     """(completion, actor state) of the best evaluation so far, when keep_best; the curve's
     last row is the newest evaluation."""
@@ -456,13 +467,7 @@ def _update(actor, critic, optim, data, batch, adv, returns, norm, gen, config, 
                     )
             bc = torch.zeros(())
             if imitate > 0 and feats is not None:
-                teacher = (feats[..., ASSIGNED] > 0.5) & data["mask"][sel]
-                has = teacher.any(-1)
-                if bool(has.any()):
-                    picked_lp = torch.logsumexp(
-                        torch.where(teacher, logp_all, torch.full_like(logp_all, NEG_INF)), -1
-                    )
-                    bc = -(picked_lp[has]).mean()
+                bc = imitation_loss(logp_all, (feats[..., ASSIGNED] > 0.5) & data["mask"][sel])
             loss = (
                 pg
                 + imitate * bc
