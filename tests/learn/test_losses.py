@@ -82,7 +82,7 @@ def test_masked_logits_and_critic_shapes() -> None:
 
 
 def test_far_flags_mark_bins_that_still_hold_a_cell_to_cover() -> None:
-    from uavcover.learn.networks import far_field_slices
+    from uavcover.learn.inputs import far_field_slices
 
     slices = far_field_slices([7], near_field=11, far_field=8)
     lo, hi = slices[7]

@@ -51,12 +51,12 @@ from uavcover.learn.common import (
     gae,
     start_run,
 )
+from uavcover.learn.inputs import far_field_slices
 from uavcover.learn.networks import (
     NEG_INF,
     Critic,
     EmacActor,
     choose_actions,
-    far_field_slices,
     scatter_groups,
 )
 from uavcover.learn.tasks import GENERAL_SENSORS, draw_task

@@ -92,3 +92,10 @@ def moves_first(mask: np.ndarray) -> np.ndarray:
     out = mask.copy()
     out[..., 0] = ~mask[..., 1:].any(axis=-1)
     return out
+
+
+def far_field_slices(
+    sensors: list[int], near_field: int, far_field: int
+) -> dict[int, tuple[int, int]]:
+    """{k: (start, end)} of the far-field block in a type-k observation (`observe.py`)."""
+    return {k: (k * k + near_field**2, k * k + near_field**2 + far_field**2) for k in set(sensors)}

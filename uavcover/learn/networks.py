@@ -169,13 +169,6 @@ class PerAgentQ(nn.Module):
         self.q = nn.ModuleList([mlp([d, hidden, hidden, NUM_ACTIONS], 1.0) for d in obs_dims])
 
 
-def far_field_slices(
-    sensors: list[int], near_field: int, far_field: int
-) -> dict[int, tuple[int, int]]:
-    """{k: (start, end)} of the far-field block in a type-k observation (`observe.py`)."""
-    return {k: (k * k + near_field**2, k * k + near_field**2 + far_field**2) for k in set(sensors)}
-
-
 def choose_actions(
     logits: torch.Tensor, greedy: bool, generator: torch.Generator
 ) -> tuple[torch.Tensor, torch.Tensor]:

@@ -23,7 +23,7 @@ from uavcover.env.features import NUM_FEATURES
 from uavcover.env.observe import obs_dim
 from uavcover.env.teammates import teammate_dim
 from uavcover.errors import ConfigError
-from uavcover.learn.inputs import FEATURES_KEY, moves_first, policy_obs
+from uavcover.learn.inputs import FEATURES_KEY, far_field_slices, moves_first, policy_obs
 from uavcover.learn.npactor import NumpyEmacActor, load_npz
 from uavcover.learn.shield import shielded_actions
 from uavcover.learn.tasks import GENERAL_SENSORS
@@ -97,9 +97,7 @@ class LoadedPolicy:
         dims = {k: obs_dim(k, near, far) + extra for k in sorted(set(sensors))}
         flags = None
         if self.family == "emac" and cfg.get("far_flags"):
-            flags = {
-                k: (k * k + near**2, k * k + near**2 + far**2) for k in set(sensors)
-            }  # as networks.far_field_slices
+            flags = far_field_slices(sensors, near, far)
         feature_dim = NUM_FEATURES if self.features else 0
         if self.numpy:
             if self.family != "emac":
