@@ -64,6 +64,9 @@ class RunSettings:
     """training-time per-step dropout probability"""
     rewards: RewardWeights = field(default_factory=RewardWeights)
     """reward weights of the training task"""
+    collision: str = "stop"
+    """the training collision rule: "stop" (no-move plus penalty) or "deactivate" (the
+    agent is out, as in evaluation)"""
     teammates: bool = False
     """the policy also sees where its teammates are (`uavcover.env.teammates`; not in the
     paper, whose agents see each other only through the shared visit history)"""
@@ -102,7 +105,7 @@ class RunSettings:
             comm_delay=self.comm_delay,
             wind=self.wind,
             dropout_prob=self.dropout_prob,
-            collision="stop",
+            collision=self.collision,  # type: ignore[arg-type]
             rewards=self.rewards,
         )
 

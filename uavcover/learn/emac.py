@@ -102,6 +102,9 @@ class EmacConfig(ActorCriticSettings):
     imitation_floor: float = 0.0
     """... to this weight, kept for the rest of the run (a pull toward the teacher that
     lets the policy gradient change its ties and close calls, not undo it)"""
+    init_from: str = ""
+    """a policy checkpoint (.pt) whose actor starts this run (same architecture): to go on
+    training a shipped policy. "": fresh weights"""
     keep_best: bool = False
     """the returned actor is the one with the best greedy evaluation of the run (the
     curve's seeds, disjoint from training and from held-out evaluation seeds)"""
@@ -202,6 +205,10 @@ def train(
         far_fields=far,
         action_features=NUM_FEATURES if config.action_features else 0,
     )
+    if config.init_from:
+        from uavcover.learn.common import load_checkpoint
+
+        actor.load_state_dict(load_checkpoint(config.init_from)["state"]["actor"])
     if config.pooled_critic:
         critic = Critic(rollout.state.shape[-1], config.critic_hidden, agent_cells=64)
     else:
@@ -236,7 +243,9 @@ def train(
         # collect rollout: one batch of E episodes played to the end
         tick = time.perf_counter()
         if mixed:  # this batch's task
-            drawn = draw_task(task_rng, config.rewards, agent_steps=config.envs * 300)
+            drawn = draw_task(
+                task_rng, config.rewards, agent_steps=config.envs * 300, collision=config.collision
+            )
             rollout = Rollout(
                 drawn.task,
                 drawn.envs,

@@ -66,7 +66,10 @@ def area_mask(kind: str, height: int, width: int, rng: np.random.Generator) -> n
 
 
 def draw_task(
-    rng: np.random.Generator, rewards: RewardWeights, agent_steps: int = 80_000
+    rng: np.random.Generator,
+    rewards: RewardWeights,
+    agent_steps: int = 80_000,
+    collision: str = "stop",
 ) -> DrawnTask:
     """One randomized training task (see the module docstring) under the given rewards;
     the batch holds about `agent_steps` agent-steps at the timeout."""
@@ -95,7 +98,7 @@ def draw_task(
         comm_delay=delay,
         wind=wind,
         dropout_prob=dropout,
-        collision="stop",
+        collision=collision,  # type: ignore[arg-type]
         rewards=rewards,
     )
     # the episodes of a batch end when most are covered, far before the timeout
