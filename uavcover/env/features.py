@@ -56,6 +56,7 @@ import numpy as np
 from numba import njit, prange
 
 from uavcover.env.actions import DELTAS, WIND_NEIGHBOURS
+from uavcover.env.kernels import BFS_UNREACHED, bfs_plane
 
 FEATURES: tuple[str, ...] = (
     "gain",
@@ -76,50 +77,11 @@ FEATURES: tuple[str, ...] = (
     "time",
 )
 NUM_FEATURES = len(FEATURES)
-_UNREACHED = 1 << 20
+_UNREACHED = BFS_UNREACHED
 #: action index of each (d_row + 1, d_col + 1)
 _ACT_OF = np.zeros((3, 3), np.int64)
 for _a, (_dr, _dc) in enumerate(DELTAS):
     _ACT_OF[_dr + 1, _dc + 1] = _a
-
-
-@njit(cache=True, nogil=True)
-def _bfs(trav, sources, dist, queue):
-    """Multi-source BFS on an (H, W) traversable map; dist (H, W) int32 filled in place."""
-    h, w = trav.shape
-    head = 0
-    tail = 0
-    for r in range(h):
-        for c in range(w):
-            if sources[r, c]:
-                dist[r, c] = 0
-                queue[tail] = r * w + c
-                tail += 1
-            else:
-                dist[r, c] = _UNREACHED
-    while head < tail:
-        cell = queue[head]
-        head += 1
-        r = cell // w
-        c = cell - r * w
-        nd = dist[r, c] + 1
-        for dr in range(-1, 2):
-            rr = r + dr
-            if rr < 0 or rr >= h:
-                continue
-            for dc in range(-1, 2):
-                if dr == 0 and dc == 0:
-                    continue
-                cc = c + dc
-                if cc < 0 or cc >= w:
-                    continue
-                if not trav[rr, cc] or dist[rr, cc] <= nd:
-                    continue
-                if dr != 0 and dc != 0 and (not trav[rr, c] or not trav[r, cc]):
-                    continue
-                dist[rr, cc] = nd
-                queue[tail] = rr * w + cc
-                tail += 1
 
 
 @njit(cache=True, nogil=True)
@@ -396,7 +358,7 @@ def _fill(
                             for c in range(w):
                                 if not kn[r, c]:
                                     cand[r, c] = False
-                    _bfs(trav, cand, d_all, queue)
+                    bfs_plane(trav, cand, d_all, queue)
                 for r in range(h):
                     for c in range(w):
                         src[r, c] = cand[r, c] and owner[r, c] == i

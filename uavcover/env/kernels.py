@@ -13,6 +13,52 @@ import numpy as np
 from numba import njit
 
 _PENDING = 8  # bit 3: seen during the current step (cleared when the step's sensing ends)
+#: Distance of a cell `bfs_plane` did not reach.
+BFS_UNREACHED = 1 << 20
+
+
+@njit(cache=True, nogil=True)
+def bfs_plane(free: np.ndarray, sources: np.ndarray, dist: np.ndarray, queue: np.ndarray) -> None:
+    """Steps from the nearest source to every cell of one (H, W) grid, as the env moves:
+    8-connected unit moves, a diagonal only past two free orthogonal neighbours (no corner
+    cutting). free, sources (H, W) bool (sources outside `free` still start); dist (H, W)
+    int32 filled in place (BFS_UNREACHED where no source reaches); queue (>= H * W,)
+    int64 scratch. The one BFS of the project: the planners' batched BFS and the
+    per-action features run it."""
+    h, w = free.shape
+    head = 0
+    tail = 0
+    for r in range(h):
+        for c in range(w):
+            if sources[r, c]:
+                dist[r, c] = 0
+                queue[tail] = r * w + c
+                tail += 1
+            else:
+                dist[r, c] = BFS_UNREACHED
+    while head < tail:
+        cell = queue[head]
+        head += 1
+        r = cell // w
+        c = cell - r * w
+        nd = dist[r, c] + 1
+        for dr in range(-1, 2):
+            rr = r + dr
+            if rr < 0 or rr >= h:
+                continue
+            for dc in range(-1, 2):
+                if dr == 0 and dc == 0:
+                    continue
+                cc = c + dc
+                if cc < 0 or cc >= w:
+                    continue
+                if not free[rr, cc] or dist[rr, cc] <= nd:
+                    continue
+                if dr != 0 and dc != 0 and (not free[rr, c] or not free[r, cc]):
+                    continue
+                dist[rr, cc] = nd
+                queue[tail] = rr * w + cc
+                tail += 1
 
 
 @njit(cache=True, nogil=True)

@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from uavcover.env.kernels import BFS_UNREACHED, bfs_plane
+
 #: Distance of a cell BFS did not reach.
-UNREACHED = np.int32(1 << 20)
+UNREACHED = np.int32(BFS_UNREACHED)
 
 _ORTHO = [(-1, 0), (1, 0), (0, -1), (0, 1)]
 _DIAG = [(-1, -1), (-1, 1), (1, -1), (1, 1)]
@@ -36,8 +38,8 @@ def bfs_distance(
     sources = np.ascontiguousarray(sources, dtype=bool)
     if _bfs_kernel is None:
         return _bfs_numpy(free, sources, stop_at, until)
-    dist = np.full(free.shape, UNREACHED, dtype=np.int32)
-    _bfs_kernel(free, sources, dist, np.int32(UNREACHED))
+    dist = np.empty(free.shape, dtype=np.int32)
+    _bfs_kernel(free, sources, dist)
     return dist
 
 
@@ -159,42 +161,12 @@ def path_to(dist: np.ndarray, free: np.ndarray, goal: tuple[int, int]) -> list[t
     return path[::-1]
 
 
-_DR = np.array([d[0] for d in _ORTHO + _DIAG], dtype=np.int64)
-_DC = np.array([d[1] for d in _ORTHO + _DIAG], dtype=np.int64)
-
-
-def _bfs_compiled(free, sources, dist, unreached):  # pragma: no cover - compiled by numba
+def _bfs_compiled(free, sources, dist):  # pragma: no cover - compiled by numba
+    """The env's one-grid BFS (`env.kernels.bfs_plane`) over every item of the batch."""
     b_n, h, w = free.shape
     queue = np.empty(h * w, dtype=np.int64)
     for b in range(b_n):
-        head = 0
-        tail = 0
-        for r in range(h):
-            for c in range(w):
-                if sources[b, r, c]:
-                    dist[b, r, c] = 0
-                    queue[tail] = r * w + c
-                    tail += 1
-        while head < tail:
-            cur = queue[head]
-            head += 1
-            r = cur // w
-            c = cur % w
-            d = dist[b, r, c] + 1
-            for m in range(8):
-                dr = _DR[m]
-                dc = _DC[m]
-                rr = r + dr
-                cc = c + dc
-                if rr < 0 or rr >= h or cc < 0 or cc >= w:
-                    continue
-                if not free[b, rr, cc] or dist[b, rr, cc] != unreached:
-                    continue
-                if dr != 0 and dc != 0 and not (free[b, r + dr, c] and free[b, r, c + dc]):
-                    continue
-                dist[b, rr, cc] = d
-                queue[tail] = rr * w + cc
-                tail += 1
+        bfs_plane(free[b], sources[b], dist[b], queue)
 
 
 try:
