@@ -35,14 +35,14 @@ def far_field_bins(height: int, width: int, m: int) -> tuple[np.ndarray, np.ndar
     [floor(i L / m), ceil((i+1) L / m)), never empty even when m > L; and area (m*m,)
     float32, each bin's cell count, row-major.
     """
-    rows_lo, rows_hi = _adaptive_bins(2 * height, m)
-    cols_lo, cols_hi = _adaptive_bins(2 * width, m)
+    rows_lo, rows_hi = adaptive_bins(2 * height, m)
+    cols_lo, cols_hi = adaptive_bins(2 * width, m)
     area = (rows_hi - rows_lo)[:, None] * (cols_hi - cols_lo)[None, :]
     bins = np.stack([rows_lo, rows_hi, cols_lo, cols_hi]).astype(np.int64)
     return bins, area.astype(np.float32).reshape(-1)
 
 
-def _adaptive_bins(length: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+def adaptive_bins(length: int, m: int) -> tuple[np.ndarray, np.ndarray]:
     """Start and end (exclusive) of m adaptive-pooling bins over `length` cells."""
     a = np.arange(m)
     return (a * length) // m, -((-(a + 1) * length) // m)

@@ -380,6 +380,12 @@ def greedy_evaluation(
     return float(ep.completion_time.mean()), float(ep.coverage.mean())
 
 
+def eval_score(row: dict[str, float], max_steps: int) -> float:
+    """How good a curve row is (lower is better): its mean completion time, plus the
+    timeout times the share of cells left uncovered (so coverage decides first)."""
+    return row["eval_completion"] + (1.0 - row["eval_coverage"]) * max_steps
+
+
 @dataclass
 class Curve:
     """The training curve: one row per evaluation."""

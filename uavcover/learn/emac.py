@@ -48,6 +48,7 @@ from uavcover.learn.common import (
     anneal,
     clip_each,
     discounted_returns,
+    eval_score,
     gae,
     start_run,
 )
@@ -330,7 +331,7 @@ def _keep_if_best(curve: Curve, actor: EmacActor, best, config: EmacConfig):
     if not config.keep_best:
         return None
     row = curve.rows[-1]
-    score = row["eval_completion"] + (1.0 - row["eval_coverage"]) * config.max_steps
+    score = eval_score(row, config.max_steps)
     if best is None or score < best[0]:
         return score, {k: v.detach().clone() for k, v in actor.state_dict().items()}
     return best

@@ -8,7 +8,10 @@ import numpy as np
 
 from uavcover.env.core import CoverageEnv
 from uavcover.env.features import action_features
+from uavcover.env.observe import adaptive_bins
 from uavcover.env.teammates import teammate_dim, teammate_view
+
+NEG_INF = -1e9  # logit of a masked action (finite, so that masked entropies stay finite)
 
 #: The key of the action features in a policy's input dict (the other keys are sensor
 #: sizes k >= 1): (E, n, 9, NUM_FEATURES) in agent order.
@@ -51,8 +54,8 @@ def pooled_state(env: CoverageEnv, m: int = 8) -> np.ndarray:
     maps = full[:, :-1].reshape(e, 3, h, w)
     integral = np.zeros((e, 3, h + 1, w + 1), np.float32)
     integral[:, :, 1:, 1:] = maps.cumsum(axis=2).cumsum(axis=3)
-    r0, r1 = _bins(h, m)
-    c0, c1 = _bins(w, m)
+    r0, r1 = adaptive_bins(h, m)
+    c0, c1 = adaptive_bins(w, m)
     box = (
         integral[:, :, r1[:, None], c1[None, :]]
         - integral[:, :, r0[:, None], c1[None, :]]
@@ -70,17 +73,11 @@ def pooled_state(env: CoverageEnv, m: int = 8) -> np.ndarray:
 
 def pooled_cell(env: CoverageEnv, m: int = 8) -> np.ndarray:
     """(E, n) int64: the m x m bin (row * m + col) of each agent's cell (`pooled_state`)."""
-    _, r1 = _bins(env.h, m)
-    _, c1 = _bins(env.w, m)
+    _, r1 = adaptive_bins(env.h, m)
+    _, c1 = adaptive_bins(env.w, m)
     row = np.searchsorted(r1, env.pos[..., 0], side="right")
     col = np.searchsorted(c1, env.pos[..., 1], side="right")
     return np.minimum(row, m - 1) * m + np.minimum(col, m - 1)
-
-
-def _bins(length: int, m: int) -> tuple[np.ndarray, np.ndarray]:
-    """Adaptive-pooling bin edges [lo, hi) of a length into m bins (never empty)."""
-    a = np.arange(m)
-    return (a * length) // m, -((-(a + 1) * length) // m)
 
 
 def moves_first(mask: np.ndarray) -> np.ndarray:

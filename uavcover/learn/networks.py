@@ -14,8 +14,8 @@ import torch.nn.functional as F
 from torch import nn
 
 from uavcover.env.actions import NUM_ACTIONS
+from uavcover.learn.inputs import NEG_INF
 
-NEG_INF = -1e9  # logit of a masked action (finite, so that masked entropies stay finite)
 #: The features' linear path to the logits is scaled so that Adam's steps (about lr per
 #: weight) move a logit by a few units within a few hundred updates.
 _DIRECT_SCALE = 8.0

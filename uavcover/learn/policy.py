@@ -23,12 +23,16 @@ from uavcover.env.features import NUM_FEATURES
 from uavcover.env.observe import obs_dim
 from uavcover.env.teammates import teammate_dim
 from uavcover.errors import ConfigError
-from uavcover.learn.inputs import FEATURES_KEY, far_field_slices, moves_first, policy_obs
+from uavcover.learn.inputs import (
+    FEATURES_KEY,
+    NEG_INF,
+    far_field_slices,
+    moves_first,
+    policy_obs,
+)
 from uavcover.learn.npactor import NumpyEmacActor, load_npz
 from uavcover.learn.shield import shielded_actions
 from uavcover.learn.tasks import GENERAL_SENSORS
-
-NEG_INF = -1e9  # as networks.NEG_INF (networks imports torch)
 
 BUILTIN_PREFIX = "builtin:"
 #: What a mission's `policy: builtin` and `eval --planner emac` mean: the generalist,

@@ -18,7 +18,13 @@ from typing import Any
 import torch
 
 from uavcover.learn import emac, iac, iql
-from uavcover.learn.common import config_dict, plain_data, plot_curves, save_checkpoint
+from uavcover.learn.common import (
+    config_dict,
+    eval_score,
+    plain_data,
+    plot_curves,
+    save_checkpoint,
+)
 from uavcover.learn.npactor import export_actor
 
 ALGORITHMS = ("emac", "emac-ppo", "iac", "iac-ppo", "iql")
@@ -119,10 +125,7 @@ def run(algo: str, config: Any, out: Path, show_progress: bool = True) -> dict[s
         "final_eval_coverage": result.curve.rows[-1]["eval_coverage"],
     }
     if getattr(config, "keep_best", False):  # the checkpoint is the best evaluation's actor
-        kept = min(
-            result.curve.rows,
-            key=lambda r: r["eval_completion"] + (1 - r["eval_coverage"]) * config.max_steps,
-        )
+        kept = min(result.curve.rows, key=lambda r: eval_score(r, config.max_steps))
         meta["kept_eval_completion"] = kept["eval_completion"]
         meta["kept_at_episodes"] = kept["episodes"]
     save_checkpoint(out / "policy.pt", algo, config_dict(config), task, result.state(), meta)

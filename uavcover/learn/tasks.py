@@ -17,6 +17,7 @@ import numpy as np
 
 from uavcover.env.config import RewardWeights, TaskConfig
 from uavcover.env.instances import MapSpec
+from uavcover.planners.families import timeout_for
 
 #: Sensor sides a generalist is trained with (and has an embedding for).
 GENERAL_SENSORS: tuple[int, ...] = (3, 5, 7, 9, 11)
@@ -29,13 +30,6 @@ class DrawnTask:
     task: TaskConfig
     spec: MapSpec
     envs: int
-
-
-def max_steps_for(height: int, width: int, sensors: tuple[int, ...]) -> int:
-    """A timeout that a reasonable team meets: three times the cells over the team's
-    swath per step, plus a crossing of the grid, at least 100 steps."""
-    swath = sum(sensors)
-    return int(max(100, 3 * height * width / swath + height + width))
 
 
 def area_mask(kind: str, height: int, width: int, rng: np.random.Generator) -> np.ndarray | None:
@@ -88,7 +82,7 @@ def draw_task(
     delay = int(rng.integers(1, 4)) if 0.2 <= factor < 0.35 else 0
     dropout = 0.01 if 0.35 <= factor < 0.45 and agents > 1 else 0.0
     kind = str(rng.choice(["full", "full", "L", "U", "holes"]))
-    max_steps = max_steps_for(height, width, sensors)
+    max_steps = timeout_for(height, width, sensors)
     task = TaskConfig(
         size=(height, width),
         agents=agents,
