@@ -29,11 +29,12 @@ def test_shape_and_zeros_where_nothing_can_be_done() -> None:
     assert action_features(other).shape[-1] == NUM_FEATURES
 
 
-@pytest.mark.parametrize("delay", [0, 2])
-def test_assigned_moves_are_what_frontier_decides(delay: int) -> None:
+@pytest.mark.parametrize(("delay", "wind"), [(0, 0.0), (2, 0.0), (0, 0.2)])
+def test_assigned_moves_are_what_frontier_decides(delay: int, wind: float) -> None:
     """The `assigned` feature reproduces frontier's coordinated assignment: frontier's own
-    move is one of the assigned moves in (nearly) every state of its episodes."""
-    env = CoverageEnv(TaskConfig(collision="deactivate", comm_delay=delay), 32)
+    move is one of the assigned moves in (nearly) every state of its episodes; under wind
+    by the same wind-priced way to the target."""
+    env = CoverageEnv(TaskConfig(collision="deactivate", comm_delay=delay, wind=wind), 32)
     env.reset(4321)
     planner = FrontierPlanner()
     planner.reset(env)

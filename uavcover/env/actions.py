@@ -28,6 +28,12 @@ WIND_NEIGHBOURS = np.array(
     [(0, 0)] + [(1 + (i + 1) % 8, 1 + (i - 1) % 8) for i in range(8)], dtype=np.int64
 )
 
+#: Cost of a move per unit probability that a gust turns it into a collision (which ends
+#: the agent in the evaluation task), in steps. 40 was the best of 10..160 for frontier
+#: on the default task with wind 0.1, 0.2 and 0.4 (seeds 0..99). Frontier's steering and
+#: the per-action features (`features.assigned` under wind) both price moves with it.
+WIND_RISK_WEIGHT = 40.0
+
 
 def action_from_delta(d_row: int, d_col: int) -> int:
     """The action index that moves by (d_row, d_col), each in {-1, 0, 1}."""

@@ -30,7 +30,9 @@ writes `FEATURES`:
                    that action a starts a shortest path to (V from the agent's cell)
     util_own_rel   util_own / its best over the valid actions
     assigned       1 if a starts a shortest path to the target the coordinated
-                   assignment gives this agent (what `frontier` would head for)
+                   assignment gives this agent (what `frontier` would head for); under
+                   wind the path priced as frontier steers (`kernels.risk_plane`, plus
+                   the gust risk of the move itself), so it keeps off obstacles' edges
     util_claim     as util_own, over every frontier, with the cells claimed by the
                    teammates' assigned targets no longer counted as gain
     util_claim_rel util_claim / its best over the valid actions
@@ -55,8 +57,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from uavcover.env.actions import DELTAS, WIND_NEIGHBOURS
-from uavcover.env.kernels import BFS_UNREACHED, bfs_plane
+from uavcover.env.actions import DELTAS, WIND_NEIGHBOURS, WIND_RISK_WEIGHT
+from uavcover.env.kernels import BFS_UNREACHED, bfs_plane, risk_plane
 
 FEATURES: tuple[str, ...] = (
     "gain",
@@ -183,6 +185,9 @@ def _fill(
     mask,
     scalars,
     shared,
+    gusts,
+    p_half,
+    weight,
     out,
 ):
     """The features of every live agent of every environment (see the module docstring).
@@ -191,8 +196,10 @@ def _fill(
     area: (E, H, W); pos: (E, n, 2); view_pos (E, n, n, 2) and view_live (E, n, n): agent
     i's knowledge of agent q; live (E, n); ks (n,); deltas (9, 2); act_of (3, 3);
     mask (E, n, 9); scalars (E, n, 5); shared: every agent has the same view (no delay),
-    so the map, the BFS and the assignment are computed once per environment; out
-    (E, n, 9, F) float32, zeroed by the caller.
+    so the map, the BFS and the assignment are computed once per environment; gusts
+    (9, 2) the wind neighbours of each move, p_half half the wind probability and weight
+    the price of a gust collision (steps per unit probability); out (E, n, 9, F) float32,
+    zeroed by the caller.
     """
     e_len, n, h, w = known.shape
     cap = 4 * (h + w)
@@ -217,6 +224,9 @@ def _fill(
         util_own = np.empty(9, np.float64)
         util_claim = np.empty(9, np.float64)
         queue = np.empty(h * w + 16, np.int64)
+        rdist = np.empty((h, w), np.float64)
+        inq = np.empty(h * w, np.bool_)
+        one = np.zeros((h, w), np.bool_)
         team = np.empty((n, 2), np.int64)
         target = np.empty((n, 2), np.int64)
         todo = np.empty(n, np.bool_)
@@ -395,6 +405,35 @@ def _fill(
                 tr = target[i, 0]
                 tc = target[i, 1]
                 to_target = first[i, tr, tc]
+                if p_half > 0 and not (tr == pr and tc == pc):
+                    # under wind, frontier heads for its target by the wind-priced way
+                    # (`steer`: cost-to-go plus the gust risk of the move itself), which
+                    # may be longer than the shortest one
+                    one[tr, tc] = True
+                    risk_plane(trav, one, rdist, queue, inq, deltas, gusts, p_half, weight)
+                    one[tr, tc] = False
+                    best = np.inf
+                    for a in range(1, 9):
+                        r = pr + deltas[a, 0]
+                        c = pc + deltas[a, 1]
+                        if mask[e, i, a] and 0 <= r < h and 0 <= c < w:
+                            bad = 0.0
+                            for g in range(2):
+                                if not mask[e, i, gusts[a, g]]:
+                                    bad += 1.0
+                            best = min(best, rdist[r, c] + weight * p_half * bad)
+                    if best < np.inf:
+                        to_target = 0
+                        for a in range(1, 9):
+                            r = pr + deltas[a, 0]
+                            c = pc + deltas[a, 1]
+                            if mask[e, i, a] and 0 <= r < h and 0 <= c < w:
+                                bad = 0.0
+                                for g in range(2):
+                                    if not mask[e, i, gusts[a, g]]:
+                                        bad += 1.0
+                                if rdist[r, c] + weight * p_half * bad <= best + 1e-9:
+                                    to_target |= 1 << a
                 for a in range(9):
                     if not mask[e, i, a]:
                         continue
@@ -476,6 +515,9 @@ def action_features(env) -> np.ndarray:
         mask,
         scalars,
         cfg.comm_delay == 0,
+        WIND_NEIGHBOURS,
+        0.5 * cfg.wind,
+        WIND_RISK_WEIGHT,
         out,
     )
     # wind risk: the share of the move's two gust directions that are invalid moves

@@ -61,6 +61,89 @@ def bfs_plane(free: np.ndarray, sources: np.ndarray, dist: np.ndarray, queue: np
                 tail += 1
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _legal_move(free, r, c, dr, dc, h, w):
+    tr = r + dr
+    tc = c + dc
+    if tr < 0 or tr >= h or tc < 0 or tc >= w or not free[tr, tc]:
+        return False
+    return dr == 0 or dc == 0 or (free[r + dr, c] and free[r, c + dc])
+
+
+@njit(cache=True, nogil=True)
+def risk_plane(
+    free: np.ndarray,
+    sources: np.ndarray,
+    dist: np.ndarray,
+    queue: np.ndarray,
+    inq: np.ndarray,
+    deltas: np.ndarray,
+    gusts: np.ndarray,
+    p_half: float,
+    weight: float,
+) -> None:
+    """Cost-to-go to the nearest source under wind, on one (H, W) grid, in place.
+
+    A move from u in direction a costs 1 + weight * p_half * (how many of its two gust
+    directions `gusts[a]` are illegal from u: off the map, into a cell not `free`, or
+    cutting a corner). free, sources (H, W) bool; dist (H, W) float64 (inf where no
+    source reaches); queue (>= H * W + 1,) int64 and inq (H * W,) bool scratch; deltas
+    (9, 2) and gusts (9, 2) int64 (`env.actions.DELTAS`, `WIND_NEIGHBOURS`). A
+    label-correcting search (costs are not unit), exact; with p_half 0 it is `bfs_plane`.
+    The one wind-priced distance of the project: frontier's steering and the per-action
+    features run it.
+    """
+    h, w = free.shape
+    cells = h * w
+    ring = cells + 1
+    head = 0
+    tail = 0
+    count = 0
+    for r in range(h):
+        for c in range(w):
+            inq[r * w + c] = False
+            if sources[r, c]:
+                dist[r, c] = 0.0
+                queue[tail] = r * w + c
+                tail = (tail + 1) % ring
+                count += 1
+                inq[r * w + c] = True
+            else:
+                dist[r, c] = np.inf
+    while count > 0:
+        v = queue[head]
+        head = (head + 1) % ring
+        count -= 1
+        inq[v] = False
+        vr = v // w
+        vc = v % w
+        for a in range(1, 9):
+            dr = deltas[a, 0]
+            dc = deltas[a, 1]
+            ur = vr - dr
+            uc = vc - dc
+            if ur < 0 or ur >= h or uc < 0 or uc >= w or not free[ur, uc]:
+                continue
+            if not _legal_move(free, ur, uc, dr, dc, h, w):
+                continue
+            bad = 0.0
+            g1 = gusts[a, 0]
+            g2 = gusts[a, 1]
+            if not _legal_move(free, ur, uc, deltas[g1, 0], deltas[g1, 1], h, w):
+                bad += 1.0
+            if not _legal_move(free, ur, uc, deltas[g2, 0], deltas[g2, 1], h, w):
+                bad += 1.0
+            cand = dist[vr, vc] + 1.0 + weight * p_half * bad
+            if cand < dist[ur, uc] - 1e-9:
+                dist[ur, uc] = cand
+                u = ur * w + uc
+                if not inq[u]:
+                    queue[tail] = u
+                    tail = (tail + 1) % ring
+                    count += 1
+                    inq[u] = True
+
+
 @njit(cache=True, nogil=True)
 def sense(
     code: np.ndarray,

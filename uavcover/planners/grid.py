@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from uavcover.env.kernels import BFS_UNREACHED, bfs_plane
+from uavcover.env.kernels import BFS_UNREACHED, bfs_plane, risk_plane
 
 #: Distance of a cell BFS did not reach.
 UNREACHED = np.int32(BFS_UNREACHED)
@@ -183,86 +183,27 @@ def risk_distance(free: np.ndarray, sources: np.ndarray, wind: float, weight: fl
     A move from u in direction a costs 1 + weight * P(a gust turns it into an illegal
     move), the gust taking either neighbouring direction with probability wind / 2
     (`uavcover.env.actions.WIND_NEIGHBOURS`); illegal is off the map, into a cell that is
-    not free, or cutting a corner. With wind 0 this is `bfs_distance`.
+    not free, or cutting a corner. With wind 0 this is `bfs_distance`. Each item runs the
+    env's one wind-priced search, `env.kernels.risk_plane`.
     """
     from uavcover.env.actions import DELTAS, WIND_NEIGHBOURS
 
     free = np.ascontiguousarray(free, dtype=bool)
     sources = np.ascontiguousarray(sources, dtype=bool)
     dist = np.full(free.shape, np.inf)
-    _risk_kernel(
-        free,
-        sources,
-        dist,
-        DELTAS[:, 0].copy(),
-        DELTAS[:, 1].copy(),
-        WIND_NEIGHBOURS[:, 0].copy(),
-        WIND_NEIGHBOURS[:, 1].copy(),
-        0.5 * wind,
-        weight,
-    )
+    _risk_batch(free, sources, dist, DELTAS, WIND_NEIGHBOURS, 0.5 * wind, weight)
     return dist
 
 
-def _risk_compiled(free, sources, dist, drs, dcs, wn1, wn2, p_half, weight):  # pragma: no cover
+def _risk_compiled(free, sources, dist, deltas, gusts, p_half, weight):  # pragma: no cover
     b_n, h, w = free.shape
-    cells = h * w
-    queue = np.empty(cells + 1, dtype=np.int64)
-    inq = np.zeros(cells, dtype=np.bool_)
+    queue = np.empty(h * w + 1, dtype=np.int64)
+    inq = np.zeros(h * w, dtype=np.bool_)
     for b in range(b_n):
-        inq[:] = False
-        head = 0
-        tail = 0
-        count = 0
-        for r in range(h):
-            for c in range(w):
-                if sources[b, r, c]:
-                    dist[b, r, c] = 0.0
-                    queue[tail] = r * w + c
-                    tail = (tail + 1) % (cells + 1)
-                    count += 1
-                    inq[r * w + c] = True
-        while count > 0:
-            v = queue[head]
-            head = (head + 1) % (cells + 1)
-            count -= 1
-            inq[v] = False
-            vr = v // w
-            vc = v % w
-            for a in range(1, 9):
-                ur = vr - drs[a]
-                uc = vc - dcs[a]
-                if ur < 0 or ur >= h or uc < 0 or uc >= w or not free[b, ur, uc]:
-                    continue
-                if not _legal(free, b, ur, uc, drs[a], dcs[a], h, w):
-                    continue
-                bad = 0.0
-                if not _legal(free, b, ur, uc, drs[wn1[a]], dcs[wn1[a]], h, w):
-                    bad += 1.0
-                if not _legal(free, b, ur, uc, drs[wn2[a]], dcs[wn2[a]], h, w):
-                    bad += 1.0
-                cand = dist[b, vr, vc] + 1.0 + weight * p_half * bad
-                if cand < dist[b, ur, uc] - 1e-9:
-                    dist[b, ur, uc] = cand
-                    u = ur * w + uc
-                    if not inq[u]:
-                        queue[tail] = u
-                        tail = (tail + 1) % (cells + 1)
-                        count += 1
-                        inq[u] = True
-
-
-def _legal_py(free, b, r, c, dr, dc, h, w):  # pragma: no cover - compiled by numba
-    tr = r + dr
-    tc = c + dc
-    if tr < 0 or tr >= h or tc < 0 or tc >= w or not free[b, tr, tc]:
-        return False
-    return dr == 0 or dc == 0 or (free[b, r + dr, c] and free[b, r, c + dc])
+        risk_plane(free[b], sources[b], dist[b], queue, inq, deltas, gusts, p_half, weight)
 
 
 if _bfs_kernel is not None:
-    _legal = njit(cache=True, nogil=True, inline="always")(_legal_py)
-    _risk_kernel = njit(cache=True, nogil=True)(_risk_compiled)
+    _risk_batch = njit(cache=True, nogil=True)(_risk_compiled)
 else:  # pragma: no cover
-    _legal = _legal_py
-    _risk_kernel = _risk_compiled
+    _risk_batch = _risk_compiled

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from uavcover.env.actions import DELTAS, IS_DIAGONAL, WIND_NEIGHBOURS
+from uavcover.env.actions import DELTAS, IS_DIAGONAL, WIND_NEIGHBOURS, WIND_RISK_WEIGHT
 from uavcover.env.core import CoverageEnv
 from uavcover.planners.grid import UNREACHED, bfs_distance, risk_distance
 
@@ -270,12 +270,6 @@ def make_way(
     away[..., 0] = 20.0
     cost[blocking] = away[blocking]
     return blocking
-
-
-#: Cost of a move per unit probability that a gust turns it into a collision (which ends
-#: the agent in the evaluation task). 40 was the best of 10..160 for frontier on the
-#: default task with wind 0.1, 0.2 and 0.4 (seeds 0..99).
-WIND_RISK_WEIGHT = 40.0
 
 
 def add_wind_risk(env: CoverageEnv, cost: np.ndarray, weight: float = WIND_RISK_WEIGHT) -> None:
