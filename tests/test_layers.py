@@ -2,6 +2,7 @@
 
     geo <- env <- planners <- learn <- mission <- link <- cli
     record: a leaf (mcap + stdlib), importable from mission upwards
+    errors, yamlfile and the package's __init__: importable from every layer
     sim: a separate package; may import only uavcover.geo; only the CLI may import it
 
 planners and learn sit side by side in the diagram; learn may use the planners' interface
@@ -15,7 +16,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 RANK = {"geo": 0, "env": 1, "planners": 2, "learn": 3, "mission": 4, "link": 5, "cli": 6}
-SHARED = {"errors", "__init__"}  # the error root and the version: importable everywhere
+# the error root, the version and YAML read with line numbers: importable everywhere
+SHARED = {"errors", "__init__", "yamlfile"}
 
 
 def _imports(path: Path) -> list[str]:

@@ -1,8 +1,8 @@
 """Load mission.yaml: parse with line numbers, validate, check the geometry, freeze.
 
 Every error is a `MissionError` of one line, `FILE:LINE field.path: problem`, so the CLI
-can print it as is and exit with code 2. ruamel.yaml (round-trip mode) keeps the line of
-every key and list item; pydantic's error location is walked through that tree.
+can print it as is and exit with code 2: the file is read with line numbers and its
+errors located through `uavcover.yamlfile`, as sweep files are.
 """
 
 from __future__ import annotations
@@ -14,16 +14,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import shapely
-from pydantic import ValidationError
-from ruamel.yaml import YAML
-from ruamel.yaml.comments import CommentedMap, CommentedSeq
-from ruamel.yaml.error import MarkedYAMLError
 from shapely.geometry import shape
 from shapely.geometry.base import BaseGeometry
 
 from uavcover.errors import ConfigError, MissionError
 from uavcover.geo import LocalFrame
 from uavcover.mission.schema import MissionSpec, PolygonSpec
+from uavcover.yamlfile import Located, parse_mapping, read_text
 
 if TYPE_CHECKING:
     from uavcover.planners.base import PlannerInfo
@@ -102,16 +99,8 @@ class Mission:
 def load_mission(path: str | Path) -> Mission:
     """Read, validate and freeze a mission file; raise MissionError (one line) if it is bad."""
     path = Path(path)
-    label = path.name
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as err:
-        raise MissionError(f"{path}: cannot read the mission file ({err.strerror})") from None
-    except UnicodeDecodeError as err:
-        raise MissionError(
-            f"{path}: not a text file (byte {err.start} is not UTF-8); give a mission.yaml"
-        ) from None
-    return parse_mission(text, label=label, base_dir=path.parent, path=str(path))
+    text = read_text(path, MissionError, "the mission file", "a mission.yaml")
+    return parse_mission(text, label=path.name, base_dir=path.parent, path=str(path))
 
 
 def parse_mission(
@@ -119,95 +108,17 @@ def parse_mission(
 ) -> Mission:
     """Validate mission YAML text; `label` names the file in messages, base_dir resolves GeoJSON."""
     base_dir = base_dir or Path(".")
-    try:
-        tree = YAML().load(text)
-    except MarkedYAMLError as err:
-        mark = err.problem_mark or err.context_mark
-        line = mark.line + 1 if mark is not None else 1
-        raise MissionError(f"{label}:{line} {err.problem or 'invalid YAML'}") from None
-    except Exception as err:  # ruamel raises several unrelated types for odd input
-        raise MissionError(f"{label}:1 invalid YAML ({err})") from None
-    if not isinstance(tree, CommentedMap):
-        raise MissionError(f"{label}:1 the file must be a mapping of keys (name:, area:, ...)")
-    where = _Locator(tree, label)
-    try:
-        spec = MissionSpec.model_validate(_plain(tree))
-    except ValidationError as err:
-        first = err.errors(include_url=False)[0]
-        raise MissionError(where.message(tuple(first["loc"]), _problem(first))) from None
+    where = parse_mapping(text, label, MissionError, "name:, area:, ...")
+    spec = where.validate(MissionSpec, UNKNOWN_KEY)
     return _check(spec, where, base_dir, text, path or label)
 
 
-# -- error locations ------------------------------------------------------------------------
-class _Locator:
-    def __init__(self, tree: CommentedMap, label: str) -> None:
-        self.tree = tree
-        self.label = label
-
-    def line(self, loc: tuple[Any, ...]) -> int:
-        """1-based line of the deepest node of loc present in the file."""
-        node: Any = self.tree
-        line = 0
-        for part in loc:
-            if isinstance(node, CommentedMap) and part in node:
-                line = node.lc.key(part)[0]
-                node = node[part]
-            elif isinstance(node, CommentedSeq) and isinstance(part, int) and part < len(node):
-                line = node.lc.item(part)[0]
-                node = node[part]
-            else:
-                if isinstance(node, (CommentedMap, CommentedSeq)) and line == 0:
-                    line = node.lc.line
-                break
-        return line + 1
-
-    def message(self, loc: tuple[Any, ...], problem: str) -> str:
-        return f"{self.label}:{self.line(loc)} {_path(loc)}: {problem}"
-
-    def error(self, loc: tuple[Any, ...], problem: str) -> MissionError:
-        return MissionError(self.message(loc, problem))
-
-
-def _path(loc: tuple[Any, ...]) -> str:
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        else:
-            out += ("." if out else "") + str(part)
-    return out or "(file)"
-
-
-def _problem(err: dict[str, Any]) -> str:
-    kind = err["type"]
-    if kind == "missing":
-        return "required field is missing"
-    if kind == "extra_forbidden":
-        return "unknown key (check the spelling against the mission.yaml schema v1)"
-    if kind == "value_error":
-        return str(err["msg"]).removeprefix("Value error, ")
-    if kind == "string_pattern_mismatch":
-        return "use 1-64 letters, digits, '.', '_' or '-'"
-    if kind == "too_short":
-        return f"must have at least {err['ctx']['min_length']} item(s)"
-    if kind == "too_long":
-        return f"must have at most {err['ctx']['max_length']} item(s)"
-    if kind.endswith("_type") or kind.endswith("_parsing"):
-        value = err.get("input")
-        return f"{str(err['msg']).replace('Input should be', 'must be')}, got {value!r}"
-    return str(err["msg"])
-
-
-def _plain(node: Any) -> Any:
-    if isinstance(node, dict):
-        return {str(k): _plain(v) for k, v in node.items()}
-    if isinstance(node, list):
-        return [_plain(v) for v in node]
-    return node
+#: What an unknown key in a mission file is told.
+UNKNOWN_KEY = "unknown key (check the spelling against the mission.yaml schema v1)"
 
 
 # -- geometry and cross-field checks ----------------------------------------------------------
-def _check(spec: MissionSpec, where: _Locator, base_dir: Path, text: str, path: str) -> Mission:
+def _check(spec: MissionSpec, where: Located, base_dir: Path, text: str, path: str) -> Mission:
     area = _polygon(spec.area, ("area",), where, base_dir)
     frame = LocalFrame(area.centroid.y, area.centroid.x)
     local = frame.geometry_to_local(area)
@@ -327,7 +238,7 @@ def _check_launch(launch, area, no_fly, frame, where, loc) -> None:
         )
 
 
-def _polygon(spec: PolygonSpec, loc: tuple[Any, ...], where: _Locator, base_dir: Path):
+def _polygon(spec: PolygonSpec, loc: tuple[Any, ...], where: Located, base_dir: Path):
     if (spec.polygon is None) == (spec.geojson is None):
         raise where.error(loc, "give exactly one of polygon: [[lat, lon], ...] or geojson: FILE")
     if spec.polygon is not None:
@@ -384,7 +295,7 @@ def _geometries(data: Any) -> list[dict]:
     return [data]
 
 
-def _valid(geom: BaseGeometry, loc, where: _Locator, prefix: str = "") -> None:
+def _valid(geom: BaseGeometry, loc, where: Located, prefix: str = "") -> None:
     if not geom.is_valid:
         reason = shapely.is_valid_reason(geom)
         hint = "self-intersecting" if "Self-intersection" in reason else reason
