@@ -171,6 +171,13 @@ class LearnedPlanner:
         ]
 
     @property
+    def independent_trials(self) -> bool:
+        """Greedy decisions read only each trial's own state, so a trial acts the same in
+        any batch (`uavcover eval --ray` splits the trials); sampling draws from one
+        generator for the whole batch."""
+        return not self.sample
+
+    @property
     def gen(self) -> Any:
         """The torch.Generator that sampling draws from (torch is imported only here)."""
         if self._gen is None:

@@ -9,6 +9,7 @@ are paired. Every report carries the task settings, the per-trial lower bound LB
 from __future__ import annotations
 
 import hashlib
+import itertools
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -83,7 +84,100 @@ def evaluate(
     wall_s = time.perf_counter() - t0
     inst = env.instances
     assert inst is not None
-    lbs = lower_bounds(inst, env.sensor_k)
+    horizons = getattr(plan, "horizons", None)
+    extra = {} if horizons is None else {"optimal_horizons": [int(v) for v in horizons]}
+    seen, sensors = env.seen_map().copy(), env.sensor_k.copy()
+    return _result(planner, config.describe(), seed, episodes, inst, seen, sensors, wall_s, extra)
+
+
+def independent_trials(planner: str, options: dict[str, Any] | None = None) -> bool:
+    """Whether `planner`'s trial i acts the same whatever other trials share its batch.
+
+    Only then may the trials be split into chunks (`uavcover eval --ray`) and give what one
+    batch gives. The environment's own randomness is per trial (`env/rng.py`); a planner
+    says so with an `independent_trials` attribute (the greedy learned planners do). The
+    classical ones break ties with one generator for the whole batch, so their trial i
+    depends on the batch size.
+    """
+    return bool(getattr(get_planner(planner, **(options or {})), "independent_trials", False))
+
+
+def merge(parts: list[EvalResult], wall_s: float | None = None) -> EvalResult:
+    """One result from chunks of consecutive trials (in seed order), as if one batch ran.
+
+    Every per-trial array is concatenated; a chunk that ended sooner than the longest is
+    padded with its last step (a finished trial's state no longer changes). The summary is
+    computed by the same code as `evaluate`'s, so every mean is the one-batch mean.
+    wall_s: the report's wall time (default: the chunks' sum).
+    """
+    if not parts:
+        raise ConfigError("trials", "no evaluation chunks to merge")
+    first = parts[0].summary
+    for prev, part in itertools.pairwise(parts):
+        if part.summary["seed"] != prev.summary["seed"] + prev.summary["trials"]:
+            raise ConfigError("trials", "evaluation chunks must be consecutive seed ranges")
+    steps = max(p.episodes.coverage_curve.shape[1] for p in parts)
+
+    def cat(get, time_axis: bool = False) -> np.ndarray:
+        arrays = [get(p) for p in parts]
+        if time_axis:
+            arrays = [_pad_steps(a, steps) for a in arrays]
+        return np.concatenate(arrays, axis=0)
+
+    ep = Episodes(
+        **{
+            name: cat(lambda p, n=name: getattr(p.episodes, n), name in _TIME_AXIS)
+            for name in Episodes.__dataclass_fields__
+        }
+    )
+    inst = Instances(
+        **{n: cat(lambda p, n=n: getattr(p.instances, n)) for n in Instances.__dataclass_fields__}
+    )
+    extra: dict[str, Any] = {}
+    if "optimal_horizons" in first:
+        extra["optimal_horizons"] = [h for p in parts for h in p.summary["optimal_horizons"]]
+    total = sum(p.summary["wall_s"] for p in parts) if wall_s is None else wall_s
+    seen = cat(lambda p: p.seen)
+    return _result(
+        first["planner"],
+        first["task"],
+        first["seed"],
+        ep,
+        inst,
+        seen,
+        parts[0].sensors,
+        total,
+        extra,
+    )
+
+
+#: Episodes' arrays with a time axis (axis 1), which chunks may have of different lengths.
+_TIME_AXIS = ("coverage_curve", "trail", "trail_active")
+
+
+def _pad_steps(a: np.ndarray, steps: int) -> np.ndarray:
+    if a.shape[1] == steps:
+        return a
+    pad = [(0, 0)] * a.ndim
+    pad[1] = (0, steps - a.shape[1])
+    return np.pad(a, pad, mode="edge")
+
+
+def _result(
+    planner: str,
+    task: dict[str, Any],
+    seed: int,
+    episodes: Episodes,
+    inst: Instances,
+    seen: np.ndarray,
+    sensors: np.ndarray,
+    wall_s: float,
+    extra: dict[str, Any],
+) -> EvalResult:
+    """The EvalResult of finished trials seed, seed + 1, ... (see `evaluate`'s fields)."""
+    trials = len(episodes.completion_time)
+    seeds = seed + np.arange(trials)
+    lbs = lower_bounds(inst, sensors)
     times = episodes.completion_time.astype(np.float64)
     std = float(times.std(ddof=1)) if trials > 1 else 0.0
     half = float(stats.t.ppf(0.975, trials - 1) * std / np.sqrt(trials)) if trials > 1 else 0.0
@@ -109,12 +203,10 @@ def evaluate(
         "seeds": [int(s) for s in seeds],
         "instances": [instance_digest(inst, e) for e in range(trials)],
         "wall_s": wall_s,
-        "task": config.describe(),
+        "task": task,
+        **extra,
     }
-    horizons = getattr(plan, "horizons", None)
-    if horizons is not None:
-        summary["optimal_horizons"] = [int(v) for v in horizons]
-    return EvalResult(summary, episodes, inst, env.seen_map().copy(), env.sensor_k.copy())
+    return EvalResult(summary, episodes, inst, seen, sensors)
 
 
 def _rollout_with_progress(env: CoverageEnv, plan: Any, seeds: np.ndarray, name: str) -> Episodes:
