@@ -33,10 +33,11 @@ def test_shape_and_zeros_where_nothing_can_be_done() -> None:
 def test_assigned_moves_are_what_frontier_decides(delay: int, wind: float) -> None:
     """The `assigned` feature reproduces frontier's coordinated assignment: frontier's own
     move is one of the assigned moves in (nearly) every state of its episodes; under wind
-    by the same wind-priced way to the target."""
+    by the same wind-priced way to the target, under delay with the teammates where the
+    agent believes they are now (`env.belief`)."""
     env = CoverageEnv(TaskConfig(collision="deactivate", comm_delay=delay, wind=wind), 32)
     env.reset(4321)
-    planner = FrontierPlanner()
+    planner = FrontierPlanner(predict_teammates=True)
     planner.reset(env)
     agree = total = 0
     for _ in range(10):

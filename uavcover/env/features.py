@@ -11,7 +11,8 @@ computed from the agent's own knowledge, never from the hidden map:
   or under communication delay its own sensing plus the team's of d steps ago);
   obstacles count only where they lie in known cells, outside the area or next to an
   active agent (its action mask tells); unknown cells are assumed free, as in frontier;
-- its teammates where it knows them: now, or d steps ago under delay;
+- its teammates where it knows them: now, or under delay where it believes they are now
+  (`env.belief`: heard d steps ago, dead-reckoned along their last heard move);
 - a frontier cell: a traversable known cell (or any traversable one, if no known cell
   sees anything new) whose k x k footprint holds cells still to cover.
 
@@ -58,6 +59,7 @@ import numpy as np
 from numba import njit, prange
 
 from uavcover.env.actions import DELTAS, WIND_NEIGHBOURS, WIND_RISK_WEIGHT
+from uavcover.env.belief import believed_positions
 from uavcover.env.kernels import BFS_UNREACHED, bfs_plane, risk_plane
 
 FEATURES: tuple[str, ...] = (
@@ -480,18 +482,13 @@ def action_features(env) -> np.ndarray:
     area = env.instances.area
     live = env.active & ~env.done[:, None]
     pos = env.pos.astype(np.int64)
-    if cfg.comm_delay > 0:
-        t_seen = max(env.t - cfg.comm_delay, 0)
-        past = env.trail[:, t_seen].astype(np.int64)
-        past_live = env.trail_active[:, t_seen] & env.active
-        view_pos = np.repeat(past[:, None], n, axis=1)
-        view_live = np.repeat(past_live[:, None], n, axis=1)
-        idx = np.arange(n)
-        view_pos[:, idx, idx] = pos
-        view_live[:, idx, idx] = live
-    else:
-        view_pos = np.broadcast_to(pos[:, None], (e, n, n, 2)).copy()
-        view_live = np.broadcast_to(live[:, None], (e, n, n)).copy()
+    traversable = None
+    if cfg.comm_delay > 0:  # each agent's map of where a teammate can move (as the kernel's)
+        traversable = ~(blocked[:, None] & (known | ~needed[:, None] | ~area[:, None]))
+    view_pos, view_live = believed_positions(env, traversable)
+    view_live &= env.active[:, None, :]  # a loss is heard at once
+    idx = np.arange(n)
+    view_live[:, idx, idx] = live
     mask = env.action_mask()
     scalars = np.empty((e, n, 5), np.float32)
     scalars[..., 0] = np.maximum(env.needed_total, 1)[:, None]

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from uavcover.env.belief import believed_positions
 from uavcover.env.core import CoverageEnv
 from uavcover.planners.grid import UNREACHED, bfs_distance, box_sum
 from uavcover.planners.steer import Steerer
@@ -52,13 +53,24 @@ class FrontierPlanner:
     claim_margin: a target claims its footprint grown by this many cells for the
           discount (1: the agent's next footprints overlap it too); 1 beat 0 and 2 on all
           four task families on the held-out seeds (default task 13.39 vs 13.89).
+    predict_teammates: under communication delay, assign teammates to where they are
+          believed to be now (`env.belief`: dead-reckoned along their last heard move)
+          instead of where they were heard. Off by default, so that `frontier` stays the
+          plain greedy baseline; the learned policy's features use it.
     """
 
     name = "frontier"
     learned = False
 
-    def __init__(self, beta: float | None = None, claim_margin: int = 1, seed: int = 0) -> None:
+    def __init__(
+        self,
+        beta: float | None = None,
+        claim_margin: int = 1,
+        seed: int = 0,
+        predict_teammates: bool = False,
+    ) -> None:
         self.beta = None if beta is None else float(beta)
+        self.predict_teammates = bool(predict_teammates)
         self.claim_margin = int(claim_margin)
         self.seed = seed
         self.targets: np.ndarray | None = None
@@ -91,17 +103,14 @@ class FrontierPlanner:
         self, env: CoverageEnv, unseen: np.ndarray, known: np.ndarray, traversable: np.ndarray
     ) -> np.ndarray:
         """Under delay d each agent runs the team assignment on its own view and keeps its
-        own target: its map, itself where it is, teammates where they were d steps ago."""
-        t_seen = max(env.t - env.config.comm_delay, 0)
-        past = env.trail[:, t_seen].astype(np.int64)  # (E, n, 2)
-        past_live = env.trail_active[:, t_seen] & ~env.done[:, None]
-        live = env.active & ~env.done[:, None]
+        own target: its map, itself where it is, teammates where they were d steps ago
+        (or, with predict_teammates, dead-reckoned to now: `env.belief`)."""
+        believed, believed_live = believed_positions(env, traversable, self.predict_teammates)
+        believed_live &= ~env.done[:, None, None]
         targets = env.pos.copy()
         for i in range(env.n):
-            pos = past.copy()
-            pos[:, i] = env.pos[:, i]
-            alive = past_live.copy()
-            alive[:, i] = live[:, i]
+            pos = believed[:, i]
+            alive = believed_live[:, i]
             view = slice(i, i + 1)
             mine = assign_targets(
                 env,
