@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Battery"]
+__all__ = ["Battery", "hover_s_for"]
 
 _CELLS = 4
 _CAPACITY_MAH = 5000.0
@@ -37,7 +37,18 @@ class Battery:
         if not armed:
             self.current_a = 0.0
             return
-        load = _GROUND_LOAD if on_ground else 1.0 + 0.3 * (airspeed_m_s / 12.0) ** 2
+        load = _GROUND_LOAD if on_ground else _flight_load(airspeed_m_s)
         rate_per_s = load / flight_time_s
         self.frac = max(self.frac - rate_per_s * dt_s, 0.0)
         self.current_a = rate_per_s * 3600.0 * _CAPACITY_MAH / 1000.0
+
+
+def _flight_load(airspeed_m_s: float) -> float:
+    """Power in the air as a multiple of hover power: fast flight costs a little more."""
+    return 1.0 + 0.3 * (airspeed_m_s / 12.0) ** 2
+
+
+def hover_s_for(cruise_s: float, airspeed_m_s: float) -> float:
+    """The hover time on a full pack (SIM_BAT_FLT_S, s) of a pack that lasts `cruise_s`
+    seconds of flight at `airspeed_m_s` (m/s): what a mission's `endurance_s` means."""
+    return cruise_s * _flight_load(airspeed_m_s)

@@ -101,6 +101,9 @@ class SimConfig:
     obstacle_hz: float = 5.0
     """Rate of OBSTACLE_DISTANCE (simulated time), sent after a GLOBAL_POSITION_INT of the
     same tick."""
+    battery_hover_s: tuple[float | None, ...] = ()
+    """Per vehicle (by index), its pack's hover time on a full charge (SIM_BAT_FLT_S, s);
+    None or beyond the tuple: the parameter's default."""
 
     def __post_init__(self) -> None:
         problems = []
@@ -128,6 +131,13 @@ class SimConfig:
             problems.append(f"obstacle range: {self.obstacle_range_m} m must be in 1..600")
         if not 0 < self.obstacle_hz <= self.telemetry_hz:
             problems.append(f"obstacle_hz: {self.obstacle_hz} must be in (0, telemetry_hz]")
+        if len(self.battery_hover_s) > self.vehicles or not all(
+            h is None or (math.isfinite(h) and 10.0 <= h <= 36000.0) for h in self.battery_hover_s
+        ):
+            problems.append(
+                f"battery: hover times {self.battery_hover_s} must be one per vehicle in "
+                "10..36000 s (SIM_BAT_FLT_S)"
+            )
         tcp = self.ports.tcp_base
         if tcp is not None and not (tcp == 0 or 1 <= tcp <= 65535 - 10 * (self.vehicles - 1)):
             problems.append(

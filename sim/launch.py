@@ -9,6 +9,7 @@ import threading
 import time
 from collections.abc import Callable
 
+from sim.battery import hover_s_for
 from sim.config import FaultConfig, PortPlan, SimConfig, WindConfig
 from sim.personality import AUTOPILOTS
 from sim.server import Simulator
@@ -183,9 +184,15 @@ def flight_sim_config(
     world: str | None = None,
     obstacle_range_m: float | None = None,
     cell_m: float | None = None,
+    endurance_s: tuple[float | None, ...] = (),
+    cruise_m_s: float | None = None,
 ) -> SimConfig:
     """The simulator `uavcover fly --sim` flies on: one vehicle per team member at the
     mission's home, its wind, ephemeral ports (so runs side by side never collide).
+
+    endurance_s: per vehicle, the flight time at `cruise_m_s` (m/s) on a full pack that
+    its mission gives (`team[].endurance_s`, s); the simulated pack is sized to last that
+    long at that speed in still air (None: the simulator's default pack).
 
     world: a world file (`sim.world`; WorldError, a ValueError, if unusable) the vehicles
     hit and sense; obstacle_range_m: their sensor's range, default `SENSE_CELLS` of the
@@ -201,6 +208,12 @@ def flight_sim_config(
         if not (math.isfinite(obstacle_range_m) and 1.0 <= obstacle_range_m <= 600.0):
             raise ValueError(f"--obstacle-range: {obstacle_range_m} m is not in 1..600")
         extra["obstacle_range_m"] = obstacle_range_m
+    if any(e is not None for e in endurance_s):
+        if cruise_m_s is None:
+            raise ValueError("endurance_s: the simulated packs need the cruise speed")
+        extra["battery_hover_s"] = tuple(
+            None if e is None else hover_s_for(e, cruise_m_s) for e in endurance_s
+        )
     return SimConfig(
         **extra,
         vehicles=vehicles,

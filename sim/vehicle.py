@@ -76,6 +76,9 @@ class Vehicle:
         self.encoder = self.codec.encoder
         self.outbox: list[bytes] = []
         self.params = ParamTable()
+        hover = config.battery_hover_s[index] if index < len(config.battery_hover_s) else None
+        if hover is not None:
+            self.params.set("SIM_BAT_FLT_S", hover)
         if config.faults.link_loss_timeout_s is not None:
             self.params.set("NAV_DLL_ACT", 2)
             self.params.set("COM_DL_LOSS_T", config.faults.link_loss_timeout_s)

@@ -165,6 +165,8 @@ def fly(
                     mission.wind_speed_m_s, mission.wind_from_deg, mission.turbulence,
                     signing_key=key, autopilot=sim_autopilot, world=world,
                     obstacle_range_m=obstacle_range, cell_m=mission.cell_size_m,
+                    endurance_s=tuple(v.endurance_s for v in mission.team),
+                    cruise_m_s=mission.speed_m_s,
                 )  # fmt: skip
             except ValueError as err:
                 fail(str(err))

@@ -42,6 +42,7 @@ from uavcover.link.envstate import flight_env
 from uavcover.link.flightlog import FlightLog
 from uavcover.link.mav import mavlink
 from uavcover.link.telemetry import VehicleState
+from uavcover.mission.endurance import RESERVE_PCT  # the plan's reserve: one figure
 from uavcover.mission.fence import Fence, fence_items, mission_fence
 from uavcover.mission.items import MAV_CMD_NAV_WAYPOINT, build_items
 from uavcover.mission.load import Mission
@@ -57,9 +58,6 @@ TICK_S = 0.02
 #: A vehicle whose last fix was this close to a sensed obstacle (metres) when it fell
 #: silent is reported as most likely lost to a collision.
 COLLISION_M = 4.0
-#: Battery (percent) a vehicle keeps for landing and the unforeseen: it is sent home when
-#: what is left, less the return's measured cost, would go below this.
-RESERVE_PCT = 20.0
 #: Seconds of flight in the air before the drain rate is trusted.
 DRAIN_WATCH_S = 20.0
 _RTL_ALT_M, _LAND_M_S = 30.0, 0.7  # PX4's defaults: RTL_RETURN_ALT, MPC_LAND_SPEED

@@ -51,12 +51,15 @@ MAX_GRID_SIDE = 1024
 
 @dataclass(frozen=True)
 class Vehicle:
-    """One team member: id, sensor (hfov_deg or footprint_m), launch point (lat, lon)."""
+    """One team member: id, sensor (hfov_deg or footprint_m), launch point (lat, lon), endurance."""
 
     id: str
     hfov_deg: float | None
     footprint_m: float | None
     launch: tuple[float, float]
+    endurance_s: float | None = None
+    """Flight time at cruise on a full battery, s; None: not given (the plan assumes
+    `endurance.DEFAULT_ENDURANCE_S` and says so)."""
 
 
 @dataclass(frozen=True)
@@ -161,7 +164,9 @@ def _check(spec: MissionSpec, where: Located, base_dir: Path, text: str, path: s
         launch = v.launch or spec.home
         loc = ("team", i, "launch") if v.launch else ("home",)
         _check_launch(launch, area, no_fly, frame, where, loc)
-        team.append(Vehicle(v.id, v.sensor.hfov_deg, v.sensor.footprint_m, tuple(launch)))
+        team.append(
+            Vehicle(v.id, v.sensor.hfov_deg, v.sensor.footprint_m, tuple(launch), v.endurance_s)
+        )
     for i, name in enumerate(spec.planners):
         try:
             find_planner(name)

@@ -34,6 +34,7 @@ import shapely.prepared
 from uavcover.env import CoverageEnv, MapSpec, TaskConfig
 from uavcover.env.rollout import Episodes
 from uavcover.errors import ConfigError, MissionError
+from uavcover.mission.endurance import EnduranceCheck, check_endurance
 from uavcover.mission.items import MAV_CMD_NAV_WAYPOINT, VehicleMission, build_items, waypoint_track
 from uavcover.mission.load import Mission, find_planner
 from uavcover.mission.outdir import require_empty_dir
@@ -55,6 +56,7 @@ class PlannerRun:
     snapshots: (step, seen (H, W) bool) pairs for the coverage grid.
     track_m:   (n,) flown track length per vehicle (launch, waypoints, return), metres.
     time_s:    (n,) estimated mission time per vehicle, seconds.
+    endurance: per vehicle, its share (time_s) against its battery less the reserve.
     """
 
     name: str
@@ -64,6 +66,7 @@ class PlannerRun:
     missions: list[VehicleMission] = field(default_factory=list)
     track_m: np.ndarray | None = None
     time_s: np.ndarray | None = None
+    endurance: list[EnduranceCheck] = field(default_factory=list)
 
     @property
     def completed(self) -> bool:
@@ -92,7 +95,13 @@ class PlannerRun:
             "mission_time_s": round(float(np.sum(self.time_s)), 1),
             "longest_vehicle_time_s": round(float(np.max(self.time_s)), 1),
             "waypoints": self.waypoints,
+            "endurance": [c.row() for c in self.endurance],
+            "warnings": self.warnings(),
         }
+
+    def warnings(self) -> list[str]:
+        """One line per vehicle whose share does not fit its battery above the reserve."""
+        return [w for c in self.endurance if (w := c.warning()) is not None]
 
 
 @dataclass
@@ -194,6 +203,11 @@ def _figures(run: PlannerRun, mission: Mission, site: Site) -> None:
         lengths.append(float(np.sum(np.hypot(np.diff(e), np.diff(n)))))
     run.track_m = np.asarray(lengths)
     run.time_s = run.track_m / mission.speed_m_s + 2 * mission.altitude_m / VERTICAL_SPEED_M_S
+    run.endurance = check_endurance(
+        [m.vehicle_id for m in run.missions],
+        [v.endurance_s for v in mission.team],  # the missions are in team order
+        [float(t) for t in run.time_s],
+    )
 
 
 def plan_mission(

@@ -5,6 +5,7 @@ from __future__ import annotations
 from rich.console import Console
 from rich.table import Table
 
+from uavcover.mission.endurance import RESERVE_PCT
 from uavcover.mission.plan import PlanResult
 
 
@@ -41,9 +42,28 @@ def comparison_table(result: PlanResult) -> Table:
 
 
 def print_report(result: PlanResult, console: Console | None = None) -> None:
-    """Print the table and where the outputs are."""
+    """Print the table, each plan's battery check (a warning per vehicle whose share does
+    not fit its endurance above the reserve) and where the outputs are."""
     console = console or Console()
     console.print(comparison_table(result))
+    for i, run in enumerate(result.runs.values()):
+        if not run.endurance:
+            continue
+        short = run.warnings()
+        if i == 0 or short:  # the flown plan always, the others when a share is short
+            c = min(run.endurance, key=lambda x: x.usable_s - x.flight_s)
+            console.print(
+                f"battery ({run.name}): "
+                + (f"{len(short)} of {len(run.endurance)} shares do not fit" if short
+                   else "every share fits")
+                + f"; tightest {c.vehicle_id} {c.flight_s:.0f} s of flight, {c.usable_s:.0f} s "
+                f"usable (endurance {c.endurance_s:.0f} s"
+                + (", the default: set team[].endurance_s" if c.assumed else "")
+                + f", less the {RESERVE_PCT:g} % reserve)",
+                highlight=False,
+            )  # fmt: skip
+        for warning in short:
+            console.print(f"[yellow]warning[/yellow]: {run.name}: {warning}", highlight=False)
     console.print(
         f"wrote {len(result.files)} files to {result.out_dir}/ "
         f"(missions: *.plan, *.waypoints; map: plans.png; log: plan.mcap)"

@@ -76,6 +76,8 @@ class VehicleSpec(_Strict):
     id: Annotated[StrictStr, Field(pattern=r"^[A-Za-z0-9_.-]{1,32}$")]
     sensor: SensorSpec
     launch: LatLon | None = None
+    endurance_s: Annotated[float, _between(10, 36000, " s")] | None = None
+    """Flight time at cruise on a full battery; None: `endurance.DEFAULT_ENDURANCE_S`."""
 
 
 class WindSpec(_Strict):

@@ -123,6 +123,8 @@ class RunRecorder:
                 f"longest vehicle {row['longest_vehicle_time_s'] / 60:.1f} min",
                 self.last_ns,
             )
+            for warning in row["warnings"]:
+                self.say(f"{run.name}: battery: {warning}", self.last_ns, "warning")
         self.say("safety check passed for every plan", self.last_ns)
         self.close()
         topics = self.log.topics()
