@@ -2,15 +2,23 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
+import pytest
+import shapely
 
+from uavcover.errors import MissionError
 from uavcover.link.coverage import CoverageTracker
 from uavcover.link.envstate import flight_env
-from uavcover.link.telemetry import Fix
+from uavcover.link.fly_base import FlightVehicle
+from uavcover.link.fly_static import replan_missions
+from uavcover.link.telemetry import Fix, VehicleState
 from uavcover.mission import load_mission
+from uavcover.mission.items import VehicleMission, build_items, waypoint_track
 from uavcover.mission.plan import task_config
+from uavcover.mission.safety import check_missions
 from uavcover.mission.site import build_site
 
 TINY = Path(__file__).with_name("tiny.yaml")
@@ -86,3 +94,41 @@ def test_a_replan_that_leaves_cells_unseen_falls_back_to_the_next_planner(tmp_pa
     with open(tmp_path / "run" / "flight.mcap", "rb") as fh:
         said = [m.data.decode() for _, _, m in make_reader(fh).iter_messages(topics=["/log"])]
     assert any("re-plan 0 with random leaves" in s and "next planner" in s for s in said)
+
+
+def test_a_replans_way_home_goes_around_the_no_fly_wall_as_the_first_plans_do():
+    # wall.yaml: a no-fly wall across rows 3-4, open at the west end (cols 0-1); home south.
+    # A vehicle in the air north of the wall is re-planned a path that ends up there too.
+    mission = load_mission(TINY.with_name("wall.yaml"))
+    site = build_site(mission)
+    zone = site.no_fly_local[0]
+    fix = _fix(site, (1, 5))
+    v = FlightVehicle(0, "a", 1, None, VehicleState(1, fix=fix), airborne=True)  # type: ignore[arg-type]
+    path = np.array([[1, 5], [1, 6], [1, 7], [0, 7]])
+
+    def checked(m: VehicleMission) -> None:
+        trail = np.asarray(m.cells)[:, None, :]
+        check_missions(
+            "replan", [m], site, trail, np.ones(trail.shape[:2], bool),
+            mission.min_altitude_m, mission.max_altitude_m, mission.max_items,
+        )  # fmt: skip
+
+    straight_items, cells = build_items(
+        path, site.grid, mission.team[0].launch, mission.altitude_m, mission.speed_m_s
+    )
+    straight = VehicleMission("a", 1, straight_items, cells, mission.team[0].launch, (0.0, 0.0))
+    with pytest.raises(MissionError, match="return to launch crosses no-fly zone"):
+        checked(dataclasses.replace(straight, start=(fix.lat_deg, fix.lon_deg)))
+
+    (m,) = replan_missions(mission, site, site, [v], [path])
+    assert m.start == (fix.lat_deg, fix.lon_deg)  # it flies on from where it is
+    checked(m)  # the re-plan passes the safety check the straight return fails
+    track = waypoint_track(m)
+    e, n = site.frame.to_local(track[:, 0], track[:, 1])
+    line = shapely.LineString(np.column_stack([e, n]))
+    assert not (line.intersects(zone) and not line.touches(zone))
+    pts = [line.interpolate(d) for d in np.arange(0.0, line.length, 1.0)]  # every metre
+    rows, cols = site.grid.local_to_grid(np.array([p.x for p in pts]), np.array([p.y for p in pts]))
+    in_wall_rows = (rows >= 3) & (rows < 5)
+    assert in_wall_rows.any() and (cols[in_wall_rows] < 2).all()  # through the gap
+    assert tuple(int(c) for c in m.cells[-1]) == tuple(int(c) for c in site.starts[0])

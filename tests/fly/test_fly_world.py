@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
+from shapely.geometry import shape
 from typer.testing import CliRunner
 
 from sim import Simulator
@@ -108,12 +109,15 @@ def test_a_reactive_flight_above_the_altitude_limit_is_refused_at_load(tmp_path)
     assert not (tmp_path / "o").exists()
 
 
-def _api_flight(tmp_path: Path, at_s: float, fault, mode: str = "reactive", **options):
-    """Fly tiny.yaml through the world with `fault(simulator)` at `at_s` (flight s)."""
-    mission = load_mission(TINY)
+def _api_flight(
+    tmp_path: Path, at_s: float, fault, mode: str = "reactive", mission_file: str = TINY, **options
+):
+    """Fly `mission_file` through the world with `fault(simulator)` at `at_s` (flight s)."""
+    mission = load_mission(mission_file)
     cfg = flight_sim_config(
         2, *mission.home, 20.0, mission.wind_speed_m_s, mission.wind_from_deg,
         mission.turbulence, world=WORLD, cell_m=mission.cell_size_m,
+        endurance_s=tuple(v.endurance_s for v in mission.team), cruise_m_s=mission.speed_m_s,
     )  # fmt: skip
     opened: list[str] = []
     world = os.path.realpath(WORLD)
@@ -191,14 +195,51 @@ def test_a_landed_vehicle_with_battery_to_spare_goes_up_again_and_fences_hold(tm
 
 @pytest.mark.parametrize("mode", ["static", "reactive"])
 def test_a_vehicle_is_brought_home_before_its_reserve_is_spent(tmp_path, mode):
-    def small_batteries(sim: Simulator) -> None:
-        for v in sim.vehicles:  # 170 s of hover on a full pack: not enough for the field
-            v.params.set("SIM_BAT_FLT_S", 170.0)
+    # 80 s at cruise on a full pack (the mission's endurance_s, which sizes the simulated
+    # packs: 104 s of hover at 12 m/s): not enough for the field
+    short = tmp_path / "short.yaml"
+    line = "    sensor: {footprint_m: 60}\n"
+    short.write_text(Path(TINY).read_text().replace(line, line + "    endurance_s: 80\n"))
+    assert load_mission(short).team[1].endurance_s == 80.0
 
-    result, _ = _api_flight(tmp_path, 0.0, small_batteries, mode=mode, time_limit_s=900.0)
+    def nothing(sim: Simulator) -> None:
+        pass
+
+    result, _ = _api_flight(
+        tmp_path, 0.0, nothing, mode=mode, mission_file=str(short), time_limit_s=900.0
+    )
     events = [m["message"] for m in _log(str(result.log_path), "/log")]
     assert any("home now to keep the 20 % reserve" in e for e in events), events
+    if mode == "static":  # the first plan said its shares do not fit, with the numbers
+        said = [e for e in events if e.startswith("battery: ")]
+        assert said and all("over its 64 s above the 20 % reserve" in e for e in said), said
+        assert any(e.startswith("battery: b: share ") for e in said), said  # the longer one
     # the ground did it before the autopilot's low-battery failsafe (15 %) had to
     assert not any("battery_low" in latched for latched in _LATCHED), _LATCHED
     o = result.outcome()
     assert o["losses"] == [] and o["flight_s"] < 800.0
+
+
+def test_vehicles_sent_home_from_beyond_a_no_fly_wall_go_round_it(tmp_path):
+    # wall.yaml: a no-fly wall across the field, open at the west end, home south of it.
+    # The reactive team ends its survey north of the wall; the straight RTL would cross
+    # it, so each is sent home over free cells through the gap (`Flight._way_home`).
+    wall = str(HERE / "wall.yaml")
+    res = runner.invoke(
+        app,
+        ["fly", wall, "--sim", "--speedup", "20", "--loss-timeout", "1.5", "--mode", "reactive",
+         "--planner", "frontier", "--out", str(tmp_path / "run"), "--json"],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    o = json.loads(res.output.strip().splitlines()[-1])
+    assert o["completed"] and o["covered_fraction"] == 1.0 and o["losses"] == [], o
+    events = [m["message"] for m in _log(o["log"], "/log")]
+    homes = [e for e in events if " free cells (the straight return crosses" in e]
+    assert homes, events
+    zone = load_mission(wall).no_fly[0]
+    for v in ("a", "b"):
+        fixes = _log(o["log"], f"/fly/{v}/fix")
+        pts = [shape({"type": "Point", "coordinates": [m["longitude"], m["latitude"]]})
+               for m in fixes]  # fmt: skip
+        assert len(pts) > 50 and not any(zone.contains(p) for p in pts), v
+        assert fixes[-1]["altitude"] < 0.5 and pts[-1].y < zone.bounds[1], v  # home, south

@@ -47,9 +47,11 @@ from uavcover.mission.items import (
     build_items,
     waypoint_track,
 )
+from uavcover.mission.load import Mission
 from uavcover.mission.plan import plan_mission
 from uavcover.mission.route import route_home
 from uavcover.mission.safety import check_missions
+from uavcover.mission.site import Site
 
 #: Battery (percent) a landed vehicle needs to be sent up again by a re-plan.
 RELAUNCH_MIN_PCT = 40.0
@@ -160,6 +162,8 @@ class StaticFlight(Flight):
         result = plan_mission(self.mission, self.out_dir / "plan", planners=[self.planner_name])
         run = result.runs[self.planner_name]
         self.log.plans({self.planner_name: run.missions})
+        for warning in run.warnings():  # a share over its battery: the reserve watch acts
+            self.log.say(f"battery: {warning}", "warning")
         for v, m in zip(self.vehicles, run.missions, strict=True):
             v.items = m.items
         self._clock_starts()
@@ -213,18 +217,7 @@ class StaticFlight(Flight):
             )
             return
         known = self.discovery.known_site()
-        missions = []
-        for v, path in zip(alive, episodes.paths(0), strict=True):
-            launch = self.mission.team[v.index].launch
-            home_cell = tuple(int(c) for c in self.site.starts[v.index])
-            path = route_home(path, known, home_cell, launch)
-            items, cells = build_items(
-                path, self.site.grid, launch, self.mission.altitude_m, self.mission.speed_m_s
-            )
-            # in the air it flies on from where it is (its takeoff item only climbs there)
-            f = v.state.fix
-            start = (f.lat_deg, f.lon_deg) if v.airborne and f is not None else None
-            missions.append(VehicleMission(v.vehicle_id, v.sysid, items, cells, launch, start))
+        missions = replan_missions(self.mission, self.site, known, alive, episodes.paths(0))
         name = f"{used}-replan-{self.result.replans}"
         try:  # a re-plan meets the same safety check as the plan before it is uploaded
             check_missions(
@@ -342,3 +335,24 @@ class StaticFlight(Flight):
             )
         assert best is not None
         return best[1], best[2]
+
+
+def replan_missions(
+    mission: Mission, site: Site, known: Site, team: list[FlightVehicle], paths: list[np.ndarray]
+) -> list[VehicleMission]:
+    """Each vehicle's re-planned mission from its (T, 2) cell path: the path, then a way
+    home over the free cells of `known` (the site with what was sensed) wherever the
+    straight return to its launch point would cross a no-fly zone or a sensed obstacle
+    (`route.route_home`), as the first plan's missions do. A re-plan's path starts where
+    the vehicle is, not at its launch cell, so its return is not the first plan's. In the
+    air it flies on from its last fix (its takeoff item only climbs there)."""
+    missions = []
+    for v, path in zip(team, paths, strict=True):
+        launch = mission.team[v.index].launch
+        home_cell = tuple(int(c) for c in site.starts[v.index])
+        path = route_home(path, known, home_cell, launch)
+        items, cells = build_items(path, site.grid, launch, mission.altitude_m, mission.speed_m_s)
+        f = v.state.fix
+        start = (f.lat_deg, f.lon_deg) if v.airborne and f is not None else None
+        missions.append(VehicleMission(v.vehicle_id, v.sysid, items, cells, launch, start))
+    return missions
