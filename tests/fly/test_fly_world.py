@@ -13,6 +13,7 @@ import sys
 import threading
 from pathlib import Path
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 from shapely.geometry import shape
@@ -24,6 +25,7 @@ from sim.modes import Mode
 from uavcover.cli import app
 from uavcover.link.fly import FlyOptions, fly
 from uavcover.mission import load_mission
+from uavcover.planners import register
 
 HERE = Path(__file__).parent
 TINY = str(HERE / "tiny.yaml")
@@ -110,9 +112,16 @@ def test_a_reactive_flight_above_the_altitude_limit_is_refused_at_load(tmp_path)
 
 
 def _api_flight(
-    tmp_path: Path, at_s: float, fault, mode: str = "reactive", mission_file: str = TINY, **options
+    tmp_path: Path,
+    at_s: float,
+    fault,
+    mode: str = "reactive",
+    mission_file: str = TINY,
+    planner: str | None = None,
+    **options,
 ):
-    """Fly `mission_file` through the world with `fault(simulator)` at `at_s` (flight s)."""
+    """Fly `mission_file` through the world with `fault(simulator)` at `at_s` (flight s);
+    reactive flights decide with `planner` (default frontier)."""
     mission = load_mission(mission_file)
     cfg = flight_sim_config(
         2, *mission.home, 20.0, mission.wind_speed_m_s, mission.wind_from_deg,
@@ -126,6 +135,7 @@ def _api_flight(
         if event == "open" and isinstance(args[0], str) and os.path.realpath(args[0]) == world:
             opened.append(threading.current_thread().name)
 
+    reactive_planner = planner or ("frontier" if mode == "reactive" else None)
     with Simulator(cfg) as sim:
         done = []
 
@@ -139,7 +149,7 @@ def _api_flight(
         try:
             result = fly(
                 mission, [e.url for e in sim.endpoints], tmp_path / "run",
-                FlyOptions(mode=mode, planner="frontier" if mode == "reactive" else None,
+                FlyOptions(mode=mode, planner=reactive_planner,
                            loss_timeout_s=1.5, land_timeout_s=180.0, **options),
                 on_tick=tick,
             )  # fmt: skip
@@ -243,3 +253,38 @@ def test_vehicles_sent_home_from_beyond_a_no_fly_wall_go_round_it(tmp_path):
                for m in fixes]  # fmt: skip
         assert len(pts) > 50 and not any(zone.contains(p) for p in pts), v
         assert fixes[-1]["altitude"] < 0.5 and pts[-1].y < zone.bounds[1], v  # home, south
+
+
+class _Oscillate:
+    """A planner stuck in a loop: every vehicle steps north, then south, then north ...
+    over the same two cells, which cover nothing new after the first two moves."""
+
+    name, learned = "oscillate", False
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def reset(self, env) -> None:
+        pass
+
+    def __call__(self, env):
+        self.calls += 1
+        return np.full((1, env.n), 1 if self.calls % 2 else 5)  # N, S
+
+
+def test_reactive_no_progress_falls_back_to_the_nearest_uncovered_cells(tmp_path):
+    register("oscillate-test", _Oscillate, "steps N and S forever (a test of no progress)")
+
+    def nothing(sim: Simulator) -> None:
+        pass
+
+    result, _ = _api_flight(tmp_path, 0.0, nothing, planner="oscillate-test", time_limit_s=600.0)
+    o = result.outcome()
+    # the loop alone never covers the field; the fallback's shortest paths do
+    assert o["completed"] and o["covered_fraction"] == 1.0 and o["losses"] == [], o
+    events = [m["message"] for m in _log(str(result.log_path), "/log")]
+    stalls = [e for e in events if e.startswith("no progress for ")]
+    assert stalls and all("nearest uncovered cells" in e for e in stalls), events
+    # flat for the window: 8 cell-flight times (20 m cells at 12 m/s: 13.3 s), not sooner
+    assert all(float(e.split()[3]) >= 13.0 for e in stalls), stalls
+    assert any(e == "coverage rising again: decisions by oscillate-test" for e in events)
