@@ -9,11 +9,14 @@ import numpy as np
 import pytest
 import shapely
 
+from uavcover.env.actions import action_from_delta
 from uavcover.errors import MissionError
 from uavcover.link.coverage import CoverageTracker
+from uavcover.link.discovery import Discovery
 from uavcover.link.envstate import flight_env
 from uavcover.link.fly_base import FlightVehicle
 from uavcover.link.fly_static import replan_missions
+from uavcover.link.obstacles import Scan
 from uavcover.link.telemetry import Fix, VehicleState
 from uavcover.mission import load_mission
 from uavcover.mission.items import VehicleMission, build_items, waypoint_track
@@ -132,3 +135,27 @@ def test_a_replans_way_home_goes_around_the_no_fly_wall_as_the_first_plans_do():
     in_wall_rows = (rows >= 3) & (rows < 5)
     assert in_wall_rows.any() and (cols[in_wall_rows] < 2).all()  # through the gap
     assert tuple(int(c) for c in m.cells[-1]) == tuple(int(c) for c in site.starts[0])
+
+
+def test_sensed_cells_enter_the_planners_knowledge_as_blocked_cells():
+    # reactive mode: what the vehicles sense is in every decision's env (its blocked map),
+    # as the paper's agents map the obstacles they find
+    m, s = _setup()
+    d = Discovery(s)
+    here = _fix(s, (5, 3))
+    bearings = np.arange(72) * 5.0
+    ranges = np.where(np.abs(bearings - 90.0) <= 10.0, 25.0, np.inf)  # a wall 25 m east
+    state = VehicleState(1)
+    state.scans.append(Scan(here.lat_deg, here.lon_deg, 20.0, bearings, ranges, 2.5, 50.0))
+    # the echoes 25 m east of (5, 3)'s centre (1.25 cells; +-10 deg is +-4.4 m) are in (5, 4)
+    assert d.take("a", state, 12.0) == [(5, 4)] and d.version == 1
+    known = d.known_site()
+    assert not s.obstacles[5, 4] and known.obstacles[5, 4]  # the mission knew nothing of it
+    none = np.zeros(s.grid.shape, bool)
+    assert not flight_env(task_config(m, s), s, [3], [(5, 3)], none, 50).blocked_map()[0][5, 4]
+    env = flight_env(task_config(m, known), known, [3], [(5, 3)], none, 50)
+    assert env.blocked_map()[0][5, 4]
+    env.step(np.array([[action_from_delta(0, 1)]]))  # E, into the sensed cell: refused
+    assert env.pos[0, 0].tolist() == [5, 3]
+    assert d.crosses(np.array([[5.5, 3.5], [5.5, 7.5]]))  # a route east crosses it
+    assert not d.crosses(np.array([[1.5, 3.5], [1.5, 7.5]]))
