@@ -69,3 +69,31 @@ def test_features_see_only_the_agents_knowledge() -> None:
     grid = b.code.reshape(1, b.hp, b.wp)
     grid[0, r + b.pad, c + b.pad] |= 4  # blocked, still unseen
     assert np.array_equal(action_features(b), base)
+
+
+def test_wind_priced_search_near_the_agent_is_exact_there() -> None:
+    """`kernels.risk_near` (Dijkstra that stops once the agent's 3 x 3 block is settled)
+    gives the full search's (`risk_plane`) costs on that block."""
+    from uavcover.env.actions import DELTAS, WIND_NEIGHBOURS
+    from uavcover.env.kernels import risk_near, risk_plane
+
+    rng = np.random.default_rng(3)
+    h, w = 20, 17
+    full = np.empty((h, w))
+    near = np.empty((h, w))
+    settled = np.empty((h, w), dtype=bool)
+    queue = np.empty(h * w + 1, dtype=np.int64)
+    inq = np.empty(h * w, dtype=bool)
+    checked = 0
+    for _ in range(40):
+        free = rng.random((h, w)) > 0.2
+        sr, sc, ar, ac = (int(v) for v in rng.integers(0, [h, w, h, w]))
+        free[sr, sc] = True
+        src = np.zeros((h, w), dtype=bool)
+        src[sr, sc] = True
+        risk_plane(free, src, full, queue, inq, DELTAS, WIND_NEIGHBOURS, 0.1, 40.0)
+        risk_near(free, sr, sc, ar, ac, near, settled, DELTAS, WIND_NEIGHBOURS, 0.1, 40.0)
+        block = (slice(max(ar - 1, 0), ar + 2), slice(max(ac - 1, 0), ac + 2))
+        np.testing.assert_allclose(near[block][free[block]], full[block][free[block]])
+        checked += int(np.isfinite(full[block]).sum())
+    assert checked > 100

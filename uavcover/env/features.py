@@ -32,7 +32,7 @@ writes `FEATURES`:
     util_own_rel   util_own / its best over the valid actions
     assigned       1 if a starts a shortest path to the target the coordinated
                    assignment gives this agent (what `frontier` would head for); under
-                   wind the path priced as frontier steers (`kernels.risk_plane`, plus
+                   wind the path priced as frontier steers (`kernels.risk_near`, plus
                    the gust risk of the move itself), so it keeps off obstacles' edges
     util_claim     as util_own, over every frontier, with the cells claimed by the
                    teammates' assigned targets no longer counted as gain
@@ -60,7 +60,7 @@ from numba import njit, prange
 
 from uavcover.env.actions import DELTAS, WIND_NEIGHBOURS, WIND_RISK_WEIGHT
 from uavcover.env.belief import believed_positions
-from uavcover.env.kernels import BFS_UNREACHED, bfs_plane, risk_plane
+from uavcover.env.kernels import BFS_UNREACHED, bfs_plane, risk_near
 
 FEATURES: tuple[str, ...] = (
     "gain",
@@ -227,8 +227,7 @@ def _fill(
         util_claim = np.empty(9, np.float64)
         queue = np.empty(h * w + 16, np.int64)
         rdist = np.empty((h, w), np.float64)
-        inq = np.empty(h * w, np.bool_)
-        one = np.zeros((h, w), np.bool_)
+        settled = np.empty((h, w), np.bool_)
         team = np.empty((n, 2), np.int64)
         target = np.empty((n, 2), np.int64)
         todo = np.empty(n, np.bool_)
@@ -411,9 +410,7 @@ def _fill(
                     # under wind, frontier heads for its target by the wind-priced way
                     # (`steer`: cost-to-go plus the gust risk of the move itself), which
                     # may be longer than the shortest one
-                    one[tr, tc] = True
-                    risk_plane(trav, one, rdist, queue, inq, deltas, gusts, p_half, weight)
-                    one[tr, tc] = False
+                    risk_near(trav, tr, tc, pr, pc, rdist, settled, deltas, gusts, p_half, weight)
                     best = np.inf
                     for a in range(1, 9):
                         r = pr + deltas[a, 0]

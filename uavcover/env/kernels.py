@@ -9,6 +9,8 @@ bits 0-1 coverage (0 = needs coverage and unseen), bit 2 blocked.
 
 from __future__ import annotations
 
+import heapq
+
 import numpy as np
 from numba import njit
 
@@ -142,6 +144,69 @@ def risk_plane(
                     tail = (tail + 1) % ring
                     count += 1
                     inq[u] = True
+
+
+@njit(cache=True, nogil=True)
+def risk_near(
+    free: np.ndarray,
+    source_r: int,
+    source_c: int,
+    near_r: int,
+    near_c: int,
+    dist: np.ndarray,
+    settled: np.ndarray,
+    deltas: np.ndarray,
+    gusts: np.ndarray,
+    p_half: float,
+    weight: float,
+) -> None:
+    """`risk_plane` from one source cell, exact on the 3 x 3 block around (near_r, near_c)
+    and stopping there: Dijkstra (the costs are not unit) that ends once every free cell
+    of that block is settled, so a target near the agent costs a few cells, not the grid.
+    dist (H, W) float64 is exact on settled cells, an upper bound or inf elsewhere;
+    settled (H, W) bool scratch. The other arguments are `risk_plane`'s.
+    """
+    h, w = free.shape
+    want = 0
+    for r in range(max(near_r - 1, 0), min(near_r + 2, h)):
+        for c in range(max(near_c - 1, 0), min(near_c + 2, w)):
+            if free[r, c]:
+                want += 1
+    for r in range(h):
+        for c in range(w):
+            dist[r, c] = np.inf
+            settled[r, c] = False
+    dist[source_r, source_c] = 0.0
+    heap = [(0.0, source_r * w + source_c)]
+    while len(heap) > 0 and want > 0:
+        d, v = heapq.heappop(heap)
+        vr = v // w
+        vc = v - vr * w
+        if settled[vr, vc] or d > dist[vr, vc]:
+            continue
+        settled[vr, vc] = True
+        if abs(vr - near_r) <= 1 and abs(vc - near_c) <= 1 and free[vr, vc]:
+            want -= 1
+        for a in range(1, 9):
+            dr = deltas[a, 0]
+            dc = deltas[a, 1]
+            ur = vr - dr
+            uc = vc - dc
+            if ur < 0 or ur >= h or uc < 0 or uc >= w or not free[ur, uc] or settled[ur, uc]:
+                continue
+            if not _legal_move(free, ur, uc, dr, dc, h, w):
+                continue
+            bad = 0.0
+            g1 = gusts[a, 0]
+            g2 = gusts[a, 1]
+            if not _legal_move(free, ur, uc, deltas[g1, 0], deltas[g1, 1], h, w):
+                bad += 1.0
+            if not _legal_move(free, ur, uc, deltas[g2, 0], deltas[g2, 1], h, w):
+                bad += 1.0
+            cand = d + 1.0 + weight * p_half * bad
+            if cand < dist[ur, uc] - 1e-9:
+                dist[ur, uc] = cand
+                heapq.heappush(heap, (cand, ur * w + uc))
 
 
 @njit(cache=True, nogil=True)
