@@ -1,5 +1,5 @@
-"""Start-up stays light: commands import torch (and the other heavy libraries) only when
-they need them. Each check runs the command in a fresh interpreter and reads sys.modules."""
+"""Start-up stays light: commands import torch, Ray (and the other heavy libraries) only
+when they need them. Each check runs the command in a fresh interpreter and reads sys.modules."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ try:
     main()
 except SystemExit:
     pass
-heavy = ["torch", "matplotlib", "uavcover.learn", "sim"]
+heavy = ["torch", "matplotlib", "uavcover.learn", "sim", "ray"]
 print(json.dumps({m: m in sys.modules for m in heavy}), file=sys.stderr)
 """
 
@@ -46,7 +46,7 @@ def planned(tmp_path_factory) -> tuple[Path, dict[str, bool]]:
 
 def test_a_classical_plan_does_not_load_the_learned_planners(planned) -> None:
     loaded = planned[1]
-    assert not loaded["torch"] and not loaded["uavcover.learn"], loaded
+    assert not loaded["torch"] and not loaded["uavcover.learn"] and not loaded["ray"], loaded
 
 
 def test_help_imports_no_heavy_library() -> None:
@@ -55,7 +55,7 @@ def test_help_imports_no_heavy_library() -> None:
 
 def test_inspect_does_not_import_torch(planned) -> None:
     loaded = _loaded(["inspect", str(planned[0])])
-    assert not loaded["torch"] and not loaded["uavcover.learn"] and not loaded["sim"], loaded
+    assert not any(loaded[m] for m in ("torch", "uavcover.learn", "sim", "ray")), loaded
 
 
 def test_the_probe_sees_what_a_command_imports(planned) -> None:

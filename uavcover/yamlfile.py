@@ -16,6 +16,7 @@ from pydantic import BaseModel, ValidationError
 from ruamel.yaml import YAML
 from ruamel.yaml.comments import CommentedMap, CommentedSeq
 from ruamel.yaml.error import MarkedYAMLError
+from ruamel.yaml.scalarbool import ScalarBoolean
 
 from uavcover.errors import InputError
 
@@ -135,9 +136,19 @@ def problem(err: dict[str, Any], unknown_key: str) -> str:
 
 
 def plain(node: Any) -> Any:
-    """ruamel's commented nodes as plain dicts and lists (keys as text)."""
+    """ruamel's nodes as plain dicts, lists, str, int, float and bool (keys as text).
+
+    ruamel keeps scalars as subclasses (ScalarFloat, ScalarInt, ...) that remember their
+    formatting; a value kept whole (a sweep's settings end up in checkpoints, which
+    `torch.load(weights_only=True)` reads) must be the builtin type.
+    """
     if isinstance(node, dict):
         return {str(k): plain(v) for k, v in node.items()}
     if isinstance(node, list):
         return [plain(v) for v in node]
+    if isinstance(node, (bool, ScalarBoolean)):  # before int: both are ints
+        return bool(node)
+    for kind in (int, float, str):
+        if isinstance(node, kind):
+            return kind(node)
     return node

@@ -7,7 +7,7 @@ matplotlib, the simulator) are imported inside the commands that need them, so t
 `uavcover --help` starts fast.
 """
 
-from uavcover.cli import fly, plan, replay, research, sim  # noqa: F401  (register the commands)
+from uavcover.cli import fly, plan, replay, research, sim, sweep  # noqa: F401  (register them)
 from uavcover.cli.app import app, main
 
 __all__ = ["app", "main"]

@@ -11,6 +11,20 @@ from uavcover.cli.app import app, bench_app
 from uavcover.cli.common import fail, git_revision, parse_sensors
 from uavcover.errors import InputError
 
+#: `--ray ADDRESS` and `--workers N`, as eval, reproduce and sweep take them (docs/cluster.md).
+RayOption = Annotated[
+    str | None,
+    typer.Option(
+        metavar="ADDRESS",
+        help="Run on Ray: local (a runtime on this machine), auto (the cluster `ray start` "
+        "made) or ray://HOST:PORT; needs uavcover[cluster]. See docs/cluster.md.",
+    ),
+]
+WorkersOption = Annotated[
+    int | None,
+    typer.Option(help="With --ray: CPUs to use at most (local: the runtime's CPUs; default all)."),
+]
+
 
 @bench_app.command("env")
 def bench_env(
@@ -137,6 +151,8 @@ def eval_(
     plot: Annotated[
         str | None, typer.Option(metavar="PNG", help="Draw trial 0's paths to this PNG.")
     ] = None,
+    ray: RayOption = None,
+    workers: WorkersOption = None,
 ) -> None:
     """Evaluate a planner on the gridworld task (evaluation collision mode: deactivate)."""
     import uavcover.learn  # noqa: F401  (registers the learned planners: emac, iac, iql)
@@ -164,7 +180,14 @@ def eval_(
             dropout_prob=dropout_prob,
         )
         options = {"policy": policy} if policy is not None else {}
-        result = evaluate(planner, config, trials, seed, options, progress=not as_json)
+        if ray is None and workers is None:
+            result = evaluate(planner, config, trials, seed, options, progress=not as_json)
+        else:
+            from uavcover.learn.cluster import evaluate_on, executor
+
+            note = (lambda text: typer.echo(f"note: {text}", err=True)) if not as_json else None
+            with executor(ray, workers) as ex:
+                result = evaluate_on(ex, planner, config, trials, seed, options, note)
     except InputError as err:
         fail(str(err))
         return
@@ -290,6 +313,8 @@ def reproduce_(
     report: Annotated[
         str | None, typer.Option(help="Markdown report (default WORK/report.md).")
     ] = None,
+    ray: RayOption = None,
+    workers: WorkersOption = None,
 ) -> None:
     """Regenerate the paper's tables beside the paper's numbers (resumable)."""
     import dataclasses
@@ -306,8 +331,11 @@ def reproduce_(
     budget = dataclasses.replace(budget, **changes)
     work_dir = Path(work)
     commit = git_revision(short=True)
+    from uavcover.learn.cluster import executor
+
     try:
-        results = run_tables(tables, work_dir, budget, algo, on_row=typer.echo)
+        with executor(ray, workers) as ex:
+            results = run_tables(tables, work_dir, budget, algo, on_row=typer.echo, ex=ex)
     except InputError as err:
         fail(str(err))
         return

@@ -4,14 +4,17 @@ Each row trains the policy it needs (or reuses one another row trained) and eval
 with the paired-seed harness (`uavcover.planners.evaluate`, 100 trials). The work is
 resumable: trained policies (`WORK/policies/*.pt`) and finished rows (`WORK/rows/*.json`)
 are kept, so an interrupted run continues where it stopped and a finished table is not
-recomputed. The Markdown report puts our numbers beside the paper's, with the settings,
-the training time per row and notes where our trend differs from the paper's.
+recomputed. The trainings and then the evaluations are jobs of an executor
+(`learn/cluster.py`): one after another here, or parallel Ray tasks (`--ray`). The Markdown
+report puts our numbers beside the paper's, with the settings, the training time per row
+and notes where our trend differs from the paper's.
 """
 
 from __future__ import annotations
 
 import itertools
 import json
+import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +23,14 @@ from typing import Any
 from uavcover.env.config import TaskConfig
 from uavcover.errors import ConfigError
 from uavcover.learn import runner
+from uavcover.learn.cluster import (
+    Executor,
+    LocalExecutor,
+    pack,
+    policy_file,
+    unpack,
+    write_atomic,
+)
 
 SMALL, LARGE = 7, 9
 
@@ -148,77 +159,122 @@ def run_tables(
     budget: Budget,
     algo: str = "emac-ppo",
     on_row: Callable[[str], None] | None = None,
+    ex: Executor | None = None,
 ) -> list[dict[str, Any]]:
-    """Train what the rows of `tables` need and evaluate them; return the row results."""
-    import uavcover.learn  # noqa: F401  (registers the learned planners)
-    from uavcover.planners.evaluate import evaluate
+    """Train what the rows of `tables` need and evaluate them; return the row results.
 
+    First every missing policy is trained, then every unfinished row evaluated, each a job
+    of `ex` (default: here, one after another; `cluster.executor` for Ray), each result
+    written as it arrives (an interrupted run resumes from them). The jobs and settings
+    are the same either way, so Ray gives the sequential numbers (but a `time_limit_s`
+    stops a training wherever the clock says).
+    """
     if algo not in ("emac", "emac-ppo"):
         raise ConfigError("algo", f"{algo!r} is not an EMAC variant", "use emac or emac-ppo")
+    ex = ex or LocalExecutor()
     specs = policies(algo)
     (work / "rows").mkdir(parents=True, exist_ok=True)
     (work / "policies").mkdir(parents=True, exist_ok=True)
-    results = []
-    for row in rows():
-        if row.table not in tables:
-            continue
-        key = f"t{row.table}-{_slug(row.label)}"
-        path = work / "rows" / f"{key}.json"
-        if path.is_file():  # resumable: a finished row is kept
-            results.append(json.loads(path.read_text()))
-            continue
+    chosen = [row for row in rows() if row.table in tables]
+    todo = [row for row in chosen if not _row_path(work, row).is_file()]
+    needed = sorted({r.policy for r in todo if r.policy} - _trained(work), key=list(specs).index)
+    jobs = [_TrainJob(key, *specs[key], budget) for key in needed]
+    configs = [job.config() for job in jobs]  # checked here, before any work
+    # a training's CPUs: its torch threads (the ppo presets update with 2)
+    cpus = [max(c.torch_threads, c.update_threads) for c in configs]
+    for i, files in ex.run(_train, jobs, cpus=cpus):
+        _keep_policy(work, jobs[i].key, files)
+        if on_row:
+            on_row(f"trained {jobs[i].key}")
+    keys = {r.policy for r in todo if r.policy}
+    policy = {k: (work / "policies" / f"{k}.pt").read_bytes() for k in keys}
+    evals = [_EvalJob(row, policy.get(row.policy or ""), budget.trials) for row in todo]
+    for i, s in ex.run(_evaluate_row, evals):
+        row = evals[i].row
+        out = {k: getattr(row, k) for k in ("table", "label", "paper", "paper_coverage")}
+        out |= {"planner": row.planner, "policy": row.policy}
+        out["algo"] = specs[row.policy][0] if row.policy else None
+        out["train_s"] = _train_s(work, row.policy) if row.policy else None
+        write_atomic(_row_path(work, row), json.dumps(out | s, indent=2))
         if on_row:
             on_row(f"table {row.table}: {row.label}")
-        train_s = None
-        options: dict[str, Any] = {}
-        if row.policy is not None:
-            pol_path, train_s = _ensure_policy(work, row.policy, specs[row.policy], budget)
-            options = {"policy": str(pol_path)}
-        task = TaskConfig(collision="deactivate", **row.eval_task)
-        result = evaluate(row.planner, task, budget.trials, seed=0, options=options)
-        s = result.summary
-        out = {
-            "table": row.table,
-            "label": row.label,
-            "paper": row.paper,
-            "paper_coverage": row.paper_coverage,
-            "planner": row.planner,
-            "policy": row.policy,
-            "algo": specs[row.policy][0] if row.policy else None,
-            "train_s": train_s,
-            "completion_time_mean": s["completion_time_mean"],
-            "completion_time_std": s["completion_time_std"],
-            "coverage_mean": s["coverage_mean"],
-            "completed_fraction": s["completed_fraction"],
-            "ratio_to_lb_mean": s["ratio_to_lb_mean"],
-            "trials": s["trials"],
-            "task": s["task"],
-        }
-        path.write_text(json.dumps(out, indent=2))
-        results.append(out)
-    return results
+    return [json.loads(_row_path(work, row).read_text()) for row in chosen]
 
 
-def _ensure_policy(work: Path, key: str, spec: tuple[str, dict[str, Any]], budget: Budget):
-    """Train policy `key` unless WORK/policies/KEY.pt exists; return its path and train time."""
-    algo, task = spec
-    path = work / "policies" / f"{key}.pt"
-    info = work / "policies" / f"{key}.json"
-    if path.is_file() and info.is_file():
-        return path, json.loads(info.read_text())["wall_s"]
-    config = runner.make_config(
-        algo,
-        episodes=budget.episodes,
-        envs=budget.envs,
-        seed=budget.seed,
-        time_limit_s=budget.time_limit_s,
-        eval_every=max(100, budget.episodes // 20),
-        **task,
-    )
-    summary = runner.run(algo, config, work / "policies" / key, show_progress=False)
-    (work / "policies" / key / "policy.pt").replace(path)
-    info.write_text(json.dumps({"wall_s": summary["wall_s"], "episodes": summary["episodes"]}))
-    return path, summary["wall_s"]
+def _row_path(work: Path, row: Row) -> Path:
+    return work / "rows" / f"t{row.table}-{_slug(row.label)}.json"
+
+
+def _trained(work: Path) -> set[str]:
+    """Keys of the policies already trained (their checkpoint and its record both there)."""
+    folder = work / "policies"
+    return {p.stem for p in folder.glob("*.pt") if (folder / f"{p.stem}.json").is_file()}
+
+
+@dataclass(frozen=True)
+class _TrainJob:
+    key: str
+    algo: str
+    task: dict[str, Any]
+    budget: Budget
+
+    def config(self) -> Any:
+        b = self.budget
+        return runner.make_config(
+            self.algo,
+            episodes=b.episodes,
+            envs=b.envs,
+            seed=b.seed,
+            time_limit_s=b.time_limit_s,
+            eval_every=max(100, b.episodes // 20),
+            **self.task,
+        )
+
+
+def _train(job: _TrainJob) -> dict[str, bytes]:
+    """Train one policy; its output folder as bytes (policy.pt, curve.csv, train.json ...)."""
+    with tempfile.TemporaryDirectory(prefix=f"uavcover-{job.key}-") as tmp:
+        runner.run(job.algo, job.config(), Path(tmp), show_progress=False)
+        return pack(Path(tmp))
+
+
+def _keep_policy(work: Path, key: str, files: dict[str, bytes]) -> None:
+    """WORK/policies/KEY/ (the run's outputs), KEY.pt, then KEY.json: the record comes last,
+    so a policy counts as trained only once all of it is on disk."""
+    folder = work / "policies" / key
+    unpack(files, folder)
+    (folder / "policy.pt").replace(work / "policies" / f"{key}.pt")
+    summary = json.loads(files["train.json"])
+    record = {"wall_s": summary["wall_s"], "episodes": summary["episodes"]}
+    write_atomic(work / "policies" / f"{key}.json", json.dumps(record))
+
+
+def _train_s(work: Path, key: str) -> float:
+    return json.loads((work / "policies" / f"{key}.json").read_text())["wall_s"]
+
+
+@dataclass(frozen=True)
+class _EvalJob:
+    row: Row
+    policy: bytes | None
+    trials: int
+
+
+def _evaluate_row(job: _EvalJob) -> dict[str, Any]:
+    """One row's evaluation (paired seeds 0 ..); the numbers its record keeps."""
+    import uavcover.learn  # noqa: F401  (registers the learned planners in a worker)
+    from uavcover.planners.evaluate import evaluate
+
+    task = TaskConfig(collision="deactivate", **job.row.eval_task)
+    if job.policy is None:
+        s = evaluate(job.row.planner, task, job.trials, seed=0).summary
+    else:
+        with policy_file("policy.pt", job.policy) as path:
+            options = {"policy": str(path)}
+            s = evaluate(job.row.planner, task, job.trials, seed=0, options=options).summary
+    keep = ("completion_time_mean", "completion_time_std", "coverage_mean")
+    keep += ("completed_fraction", "ratio_to_lb_mean", "trials", "task")
+    return {k: s[k] for k in keep}
 
 
 def _slug(label: str) -> str:
