@@ -27,12 +27,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from uavcover.env.config import TaskConfig
 from uavcover.errors import ConfigError, InputError
 from uavcover.learn import runner
-from uavcover.yamlfile import Located, parse_mapping, read_text
+from uavcover.yamlfile import Located, parse_mapping, problem, read_text
 
 #: The learned planner that evaluates each algorithm's checkpoints.
 PLANNER = {"emac": "emac", "emac-ppo": "emac", "iac": "iac", "iac-ppo": "iac", "iql": "iql"}
@@ -49,6 +49,8 @@ RESERVED = {
 UNKNOWN_KEY = (
     "unknown key (a sweep file has algo, task, train, budget, grid or random, seeds, eval)"
 )
+
+UNKNOWN_RANGE = "unknown key (a range is uniform, loguniform or int: [lo, hi])"
 
 
 class SweepError(InputError):
@@ -76,18 +78,20 @@ class _Eval(_Strict):
 
 
 class _Range(_Strict):
+    """A random search's range for one name: exactly one of the three."""
+
     uniform: tuple[float, float] | None = None
     loguniform: tuple[float, float] | None = None
-    int: tuple[int, int] | None = None
+    integers: tuple[int, int] | None = Field(None, alias="int")
 
     @model_validator(mode="after")
     def _one(self) -> _Range:
-        given = [k for k in ("uniform", "loguniform", "int") if getattr(self, k) is not None]
+        given = [k for k in ("uniform", "loguniform", "integers") if getattr(self, k) is not None]
         if len(given) != 1:
             raise ValueError("give exactly one of uniform: [lo, hi], loguniform or int")
         lo, hi = getattr(self, given[0])
         if not lo <= hi:
-            raise ValueError(f"{given[0]}: lo {lo} is above hi {hi}")
+            raise ValueError(f"lo {lo} is above hi {hi}")
         if given[0] == "loguniform" and lo <= 0:
             raise ValueError("loguniform: both ends must be above 0")
         return self
@@ -96,7 +100,7 @@ class _Range(_Strict):
 class _Random(_Strict):
     count: int = Field(ge=1)
     seed: int = Field(ge=0)
-    space: dict[str, list[Any] | _Range] = Field(min_length=1)
+    space: dict[str, Any] = Field(min_length=1)  # choices [..] or a _Range, checked apart
 
 
 class _SweepFile(_Strict):
@@ -196,9 +200,11 @@ def parse_sweep(text: str, label: str = "sweep.yaml", path: str = "") -> Sweep:
     else:
         assert spec.random is not None
         search, section = "random", ("random", "space")
-        swept = spec.random.space
-        for key, dist in swept.items():
+        swept = {}
+        for key, value in spec.random.space.items():
             _check_name(where, (*section, key), key, train_fields, task_fields)
+            swept[key] = _choices_or_range(where, (*section, key), value)
+        for key, dist in swept.items():
             ends = dist if isinstance(dist, list) else _ends(dist)
             if not ends:
                 raise where.error((*section, key), "give at least one value")
@@ -279,6 +285,19 @@ def _plain(values: dict[str, Any]) -> dict[str, Any]:
     return {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
 
 
+def _choices_or_range(where: Located, loc: tuple, value: Any) -> list[Any] | _Range:
+    """A random search's values for one name: a list of choices, or a range."""
+    if isinstance(value, list):
+        return value
+    if not isinstance(value, dict):
+        raise where.error(loc, "give a list of choices or {uniform|loguniform|int: [lo, hi]}")
+    try:
+        return _Range.model_validate(value)
+    except ValidationError as err:
+        first = err.errors(include_url=False)[0]
+        raise where.error((*loc, *first["loc"]), problem(first, UNKNOWN_RANGE)) from None
+
+
 def _product(lists: list[list[Any]]) -> list[tuple[Any, ...]]:
     out: list[tuple[Any, ...]] = [()]
     for values in lists:
@@ -287,7 +306,7 @@ def _product(lists: list[list[Any]]) -> list[tuple[Any, ...]]:
 
 
 def _ends(dist: _Range) -> list[Any]:
-    for kind in ("uniform", "loguniform", "int"):
+    for kind in ("uniform", "loguniform", "integers"):
         ends = getattr(dist, kind)
         if ends is not None:
             return list(ends)
@@ -309,7 +328,7 @@ def _sample(space: dict[str, list[Any] | _Range], count: int, seed: int) -> list
                 lo, hi = dist.loguniform
                 point[key] = float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
             else:
-                assert dist.int is not None
-                point[key] = int(rng.integers(dist.int[0], dist.int[1] + 1))
+                assert dist.integers is not None
+                point[key] = int(rng.integers(dist.integers[0], dist.integers[1] + 1))
         points.append(point)
     return points
