@@ -8,7 +8,7 @@ import pytest
 from uavcover.env.config import TaskConfig
 from uavcover.env.core import CoverageEnv
 from uavcover.env.features import FEATURES, NUM_FEATURES, action_features
-from uavcover.planners.frontier import FrontierPlanner
+from uavcover.planners.frontier import frontier_plus
 
 ASSIGNED = FEATURES.index("assigned")
 
@@ -34,10 +34,11 @@ def test_assigned_moves_are_what_frontier_decides(delay: int, wind: float) -> No
     """The `assigned` feature reproduces frontier's coordinated assignment: frontier's own
     move is one of the assigned moves in (nearly) every state of its episodes; under wind
     by the same wind-priced way to the target, under delay with the teammates where the
-    agent believes they are now (`env.belief`)."""
+    agent believes they are now (`env.belief`); the assignment is frontier-plus's, whose
+    gains count isolated cells more (`env.isolation`)."""
     env = CoverageEnv(TaskConfig(collision="deactivate", comm_delay=delay, wind=wind), 32)
     env.reset(4321)
-    planner = FrontierPlanner(predict_teammates=True)
+    planner = frontier_plus()
     planner.reset(env)
     agree = total = 0
     for _ in range(10):

@@ -21,7 +21,8 @@ Per view of the map (the team's, or under delay each agent's own) the kernel run
 cell which first moves start a shortest path to it; that gives every cell its nearest
 agent (a geodesic Voronoi split) and frontier's coordinated assignment on the same view
 (the best gain per step G / (V + 1) over the team, greedily, each chosen target claiming
-its footprint grown by one cell: `planners.frontier.assign_targets`), and one BFS from
+its footprint grown by one cell: `planners.frontier.assign_targets`; an isolated unseen
+cell counts 1 + `ISOLATION_BONUS` in G, `env.isolation`, as in `frontier-plus`), and one BFS from
 all frontier cells per sensor size. For action a with next cell c = p + delta_a it
 writes `FEATURES`:
 
@@ -60,6 +61,7 @@ from numba import njit, prange
 
 from uavcover.env.actions import DELTAS, WIND_NEIGHBOURS, WIND_RISK_WEIGHT
 from uavcover.env.belief import believed_positions
+from uavcover.env.isolation import ISOLATION_BONUS, ISOLATION_MAX, ISOLATION_WINDOW
 from uavcover.env.kernels import BFS_UNREACHED, bfs_plane, risk_near
 
 FEATURES: tuple[str, ...] = (
@@ -134,12 +136,12 @@ def _first_moves(trav, pr, pc, act_of, dist, first, queue):
 
 @njit(cache=True, nogil=True)
 def _box_gains(unseen_map, h, w, q, integral, gain):
-    """gain[r, c] = cells of unseen_map (H, W) bool in the (2q+1)^2 window at (r, c)."""
+    """gain[r, c] = cells of unseen_map (H, W) bool in the (2q+1)^2 window at (r, c) (or
+    the sum of its weights, for an int map)."""
     for r in range(h):
         run = 0
         for c in range(w):
-            if unseen_map[r, c]:
-                run += 1
+            run += unseen_map[r, c]
             integral[r + 1, c + 1] = integral[r, c + 1] + run
     for r in range(h):
         r0 = max(r - q, 0)
@@ -148,6 +150,21 @@ def _box_gains(unseen_map, h, w, q, integral, gain):
             c0 = max(c - q, 0)
             c1 = min(c + q + 1, w)
             gain[r, c] = integral[r1, c1] - integral[r0, c1] - integral[r1, c0] + integral[r0, c0]
+
+
+@njit(cache=True, nogil=True)
+def _gain_weights(mask, h, w, bonus, integral, count, weights):
+    """weights (H, W) int32 = `env.isolation.gain_weights` of mask (H, W) bool: 1 per
+    cell of mask, 1 + bonus where at most ISOLATION_MAX mask cells lie in its window."""
+    _box_gains(mask, h, w, ISOLATION_WINDOW // 2, integral, count)
+    for r in range(h):
+        for c in range(w):
+            if not mask[r, c]:
+                weights[r, c] = 0
+            elif count[r, c] <= ISOLATION_MAX:
+                weights[r, c] = 1 + bonus
+            else:
+                weights[r, c] = 1
 
 
 @njit(cache=True, nogil=True)
@@ -190,6 +207,7 @@ def _fill(
     gusts,
     p_half,
     weight,
+    bonus,
     out,
 ):
     """The features of every live agent of every environment (see the module docstring).
@@ -200,8 +218,9 @@ def _fill(
     mask (E, n, 9); scalars (E, n, 5); shared: every agent has the same view (no delay),
     so the map, the BFS and the assignment are computed once per environment; gusts
     (9, 2) the wind neighbours of each move, p_half half the wind probability and weight
-    the price of a gust collision (steps per unit probability); out (E, n, 9, F) float32,
-    zeroed by the caller.
+    the price of a gust collision (steps per unit probability); bonus the assignment's
+    extra count of an isolated cell (`env.isolation`); out (E, n, 9, F) float32, zeroed
+    by the caller.
     """
     e_len, n, h, w = known.shape
     cap = 4 * (h + w)
@@ -226,6 +245,8 @@ def _fill(
         util_own = np.empty(9, np.float64)
         util_claim = np.empty(9, np.float64)
         queue = np.empty(h * w + 16, np.int64)
+        count = np.empty((h, w), np.int32)
+        weights = np.empty((h, w), np.int32)
         rdist = np.empty((h, w), np.float64)
         settled = np.empty((h, w), np.bool_)
         team = np.empty((n, 2), np.int64)
@@ -300,16 +321,19 @@ def _fill(
                 if same >= 0:
                     g_base[j] = g_base[same]
                 else:
-                    _box_gains(unseen, h, w, ks[j] // 2, integral, g_base[j])
+                    if j == 0:  # the isolated cells count more (`env.isolation`)
+                        _gain_weights(unseen, h, w, bonus, integral, count, weights)
+                    _box_gains(weights, h, w, ks[j] // 2, integral, g_base[j])
             for _round in range(n):
                 for r in range(h):
                     for c in range(w):
                         src[r, c] = unseen[r, c] and not claimed[r, c]
+                _gain_weights(src, h, w, bonus, integral, count, weights)
                 done_k = np.zeros(n, np.bool_)
                 for j in range(n):
                     if not todo[j] or done_k[j]:
                         continue
-                    _box_gains(src, h, w, ks[j] // 2, integral, g_claim[j])
+                    _box_gains(weights, h, w, ks[j] // 2, integral, g_claim[j])
                     for j2 in range(j + 1, n):
                         if ks[j2] == ks[j]:
                             g_claim[j2] = g_claim[j]
@@ -512,6 +536,7 @@ def action_features(env) -> np.ndarray:
         WIND_NEIGHBOURS,
         0.5 * cfg.wind,
         WIND_RISK_WEIGHT,
+        ISOLATION_BONUS,
         out,
     )
     # wind risk: the share of the move's two gust directions that are invalid moves

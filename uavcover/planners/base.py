@@ -114,6 +114,11 @@ def _ensure_builtin() -> None:
     register(
         "frontier", frontier.FrontierPlanner, "coordinated frontier exploration (Burgard 2005)"
     )
+    register(
+        "frontier-plus",
+        frontier.frontier_plus,
+        "frontier that picks up isolated cells and dead-reckons teammates under delay",
+    )
     register("lawnmower", lawnmower.LawnmowerPlanner, "parallel-strip survey over the area outline")
     register("random", randomwalk.RandomPlanner, "uniform random valid actions (a floor)")
     register("optimal", optimal.OptimalPlanner, "clairvoyant CP-SAT optimum T* (small grids)")

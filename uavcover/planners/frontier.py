@@ -31,10 +31,13 @@ env's trail), and keeps the target it gives itself.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from uavcover.env.belief import believed_positions
 from uavcover.env.core import CoverageEnv
+from uavcover.env.isolation import ISOLATION_BONUS, gain_weights
 from uavcover.planners.grid import UNREACHED, bfs_distance, box_sum
 from uavcover.planners.steer import Steerer
 
@@ -57,6 +60,10 @@ class FrontierPlanner:
           believed to be now (`env.belief`: dead-reckoned along their last heard move)
           instead of where they were heard. Off by default, so that `frontier` stays the
           plain greedy baseline; the learned policy's features use it.
+    isolation_bonus: count an isolated unseen cell this many extra times in a target's
+          gain (`env.isolation`), so that the team picks up what greed leaves behind. 0
+          (plain frontier) by default, for the same reason; `frontier-plus` is frontier
+          with both.
     """
 
     name = "frontier"
@@ -68,9 +75,11 @@ class FrontierPlanner:
         claim_margin: int = 1,
         seed: int = 0,
         predict_teammates: bool = False,
+        isolation_bonus: int = 0,
     ) -> None:
         self.beta = None if beta is None else float(beta)
         self.predict_teammates = bool(predict_teammates)
+        self.isolation_bonus = int(isolation_bonus)
         self.claim_margin = int(claim_margin)
         self.seed = seed
         self.targets: np.ndarray | None = None
@@ -94,7 +103,13 @@ class FrontierPlanner:
             self.targets = self._delayed_targets(env, unseen, known, traversable)
         else:
             self.targets = assign_targets(
-                env, unseen, known, traversable, self.beta, claim_margin=self.claim_margin
+                env,
+                unseen,
+                known,
+                traversable,
+                self.beta,
+                claim_margin=self.claim_margin,
+                isolation_bonus=self.isolation_bonus,
             )
         idle = (self.targets == env.pos).all(axis=-1)
         return self.steer.step(env, self.targets, traversable, idle)
@@ -121,9 +136,19 @@ class FrontierPlanner:
                 pos,
                 alive,
                 self.claim_margin,
+                self.isolation_bonus,
             )
             targets[:, i] = mine[:, i]
         return targets
+
+
+def frontier_plus(**options: Any) -> FrontierPlanner:
+    """`frontier-plus`: frontier with the two heuristics the learned policy's features
+    carry (`isolation_bonus=ISOLATION_BONUS`, `predict_teammates=True`), so that a table
+    can tell what the heuristics give from what the learning gives."""
+    return FrontierPlanner(
+        **{"isolation_bonus": ISOLATION_BONUS, "predict_teammates": True, **options}
+    )
 
 
 def assign_targets(
@@ -135,6 +160,7 @@ def assign_targets(
     pos: np.ndarray | None = None,
     live: np.ndarray | None = None,
     claim_margin: int = 1,
+    isolation_bonus: int = 0,
 ) -> np.ndarray:
     """Greedy coordinated targets (E, n, 2); an agent with nothing to do gets its own cell.
 
@@ -142,6 +168,7 @@ def assign_targets(
     pos, live: the team's positions (E, n, 2) and active agents (E, n) as the planner
     knows them (default: the true ones).
     claim_margin: a chosen target claims its footprint grown by this many cells.
+    isolation_bonus: extra count of an isolated unseen cell in a gain (`env.isolation`).
 
     unseen, known, traversable: (E, n, H, W) bool, agent i's view of its environment, or
     (E, 1, H, W) when the whole team shares one view (no communication delay).
@@ -156,7 +183,7 @@ def assign_targets(
     reachable = dist < UNREACHED
     dist = dist.astype(np.float64)
     ks = env.sensor_k
-    base_gain = _gains(unseen, ks)
+    base_gain = _gains(unseen, ks, isolation_bonus)
     candidate = known & traversable & reachable & (base_gain > 0)
     # an agent whose known cells all see nothing new (k = 1, or a stale view) may head
     # into the unknown instead
@@ -181,7 +208,7 @@ def assign_targets(
     for _ in range(n):
         if not todo.any():
             break
-        gain = _gains(unseen & ~claimed[:, None], ks)
+        gain = _gains(unseen & ~claimed[:, None], ks, isolation_bonus)
         score = gain * per_gain if beta is None else gain - beta * dist
         util = np.where(candidate & (gain > 0), score, fallback)
         util[~todo] = -np.inf
@@ -222,11 +249,14 @@ def _around_agents(env: CoverageEnv) -> np.ndarray:
     return near[:, 1:-1, 1:-1]
 
 
-def _gains(unseen: np.ndarray, ks: np.ndarray) -> np.ndarray:
-    """Unseen cells in agent i's own k_i footprint around every cell, (E, n, H, W) int32.
+def _gains(unseen: np.ndarray, ks: np.ndarray, isolation_bonus: int = 0) -> np.ndarray:
+    """Unseen cells in agent i's own k_i footprint around every cell, (E, n, H, W) int32;
+    with isolation_bonus, isolated ones count 1 + bonus (`env.isolation.gain_weights`).
 
     unseen: (E, n, H, W), or (E, 1, H, W) shared by the team (one box sum per sensor size).
     """
+    if isolation_bonus:
+        unseen = gain_weights(unseen, isolation_bonus)
     e, _, h, w = unseen.shape
     out = np.zeros((e, len(ks), h, w), dtype=np.int32)
     for k in np.unique(ks):

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from uavcover.env.isolation import box_sum as box_sum  # the planners use it from here
 from uavcover.env.kernels import BFS_UNREACHED, bfs_plane, risk_plane
 
 #: Distance of a cell BFS did not reach.
@@ -99,28 +100,6 @@ def _bfs_numpy(
             if level == extra:
                 break
     return dist
-
-
-def box_sum(mask: np.ndarray, k: int) -> np.ndarray:
-    """Count of True cells in the k x k window centred on each cell, (..., H, W) int32.
-
-    mask: (..., H, W) bool; cells beyond the edge count as False. k odd.
-    """
-    r = k // 2
-    m = np.asarray(mask, dtype=np.int32)
-    *lead, h, w = m.shape
-    s = np.zeros((*lead, h + 1, w + 1), dtype=np.int32)
-    s[..., 1:, 1:] = m.cumsum(-2).cumsum(-1)
-    r0 = np.clip(np.arange(h) - r, 0, h)
-    r1 = np.clip(np.arange(h) + r + 1, 0, h)
-    c0 = np.clip(np.arange(w) - r, 0, w)
-    c1 = np.clip(np.arange(w) + r + 1, 0, w)
-    return (
-        s[..., r1[:, None], c1[None, :]]
-        - s[..., r0[:, None], c1[None, :]]
-        - s[..., r1[:, None], c0[None, :]]
-        + s[..., r0[:, None], c0[None, :]]
-    )
 
 
 def window(shape: tuple[int, int], row: int, col: int, k: int) -> tuple[slice, slice]:

@@ -1,0 +1,59 @@
+"""Which unseen cells a greedy planner leaves behind: the isolated ones.
+
+Greedy frontier assignment scores a target by the unseen cells its footprint gains per
+step. A cell or two left in a corner or along an edge is worth little next to the open
+area beside it, so the team sweeps past and flies back for it at the end: on the
+default task and on mission-like areas most of the time above the optimum is that
+endgame. A cell is *isolated* when few unseen cells lie around it (at most
+`ISOLATION_MAX` in the `ISOLATION_WINDOW` x `ISOLATION_WINDOW` window centred on it);
+counting such a cell `ISOLATION_BONUS` extra times in a footprint's gain makes the team
+pick it up while it is near.
+
+The three numbers were chosen on tuning seeds only (frontier with the bonus, 200
+default-task and 24 x 24 trials from seed 7000, and 60 mission-like areas: tilted
+quadrilaterals with the team launched at the edge): among bonus 3 to 8, windows 3 to 7
+and thresholds 3 to 12, bonus 5, window 5, at most 6 did best on all three, taking
+frontier from 13.58 to 12.88 steps, 51.38 to 41.56, and 32.03 to 27.65.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: extra count of an isolated unseen cell in a footprint's gain
+ISOLATION_BONUS = 5
+#: side of the window around a cell whose unseen cells are counted (odd)
+ISOLATION_WINDOW = 5
+#: a cell with at most this many unseen cells in its window (itself included) is isolated
+ISOLATION_MAX = 6
+
+
+def gain_weights(unseen: np.ndarray, bonus: int = ISOLATION_BONUS) -> np.ndarray:
+    """(..., H, W) int32 weight of each cell in a footprint's gain: 1 per unseen cell,
+    1 + bonus per isolated one, 0 elsewhere. unseen: (..., H, W) bool."""
+    m = np.asarray(unseen, dtype=np.int32)
+    isolated = box_sum(m, ISOLATION_WINDOW) <= ISOLATION_MAX
+    return m * (1 + bonus * isolated).astype(np.int32)
+
+
+def box_sum(mask: np.ndarray, k: int) -> np.ndarray:
+    """Count of True cells (or sum of int weights) in the k x k window centred on each
+    cell, (..., H, W) int32: the footprint gains of the planners and of `gain_weights`.
+
+    mask: (..., H, W) bool or int; cells beyond the edge count as 0. k odd.
+    """
+    r = k // 2
+    m = np.asarray(mask, dtype=np.int32)
+    *lead, h, w = m.shape
+    s = np.zeros((*lead, h + 1, w + 1), dtype=np.int32)
+    s[..., 1:, 1:] = m.cumsum(-2).cumsum(-1)
+    r0 = np.clip(np.arange(h) - r, 0, h)
+    r1 = np.clip(np.arange(h) + r + 1, 0, h)
+    c0 = np.clip(np.arange(w) - r, 0, w)
+    c1 = np.clip(np.arange(w) + r + 1, 0, w)
+    return (
+        s[..., r1[:, None], c1[None, :]]
+        - s[..., r0[:, None], c1[None, :]]
+        - s[..., r1[:, None], c0[None, :]]
+        + s[..., r0[:, None], c0[None, :]]
+    )
