@@ -27,6 +27,11 @@ eval: {trials: 6, seed: 5000}
 """
 
 
+@pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "sweeps").glob("*.yaml")))
+def test_every_shipped_sweep_file_parses(name: str) -> None:
+    assert len(load_sweep(ROOT / "sweeps" / name).trials) > 0
+
+
 def test_the_example_sweep_file_parses() -> None:
     sweep = load_sweep(ROOT / "sweeps" / "example.yaml")
     assert sweep.names == ("lr", "entropy_coef") and len(sweep.points) == 4

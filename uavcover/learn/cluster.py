@@ -94,7 +94,9 @@ class RayExecutor:
                 yield i, ray.get(done[0])
         finally:
             for ref in pending:
-                ray.cancel(ref, force=True)
+                # not force=True: force-killed workers, then ray.shutdown(), aborted Ray
+                # 2.61 on Ctrl-C (a failed check in its task manager)
+                ray.cancel(ref)
 
 
 def import_ray() -> Any:
