@@ -75,6 +75,10 @@ def test_static_flight_holds_and_replans_around_a_sensed_obstacle(tmp_path):
     assert not any("not uploaded" in e for e in events)
     res = runner.invoke(app, ["inspect", o["log"]])
     assert res.exit_code == 0 and "obstacles: " in res.output and "cells sensed" in res.output
+    res = runner.invoke(app, ["inspect", o["log"], "--json"])
+    flight = json.loads(res.output)["flight"]
+    assert flight["obstacles"] == o["obstacles"] and flight["obstacles"]["cells"] >= 1
+    assert flight["lost"] == []
 
 
 def test_static_flight_blind_to_the_sensor_loses_a_vehicle_to_the_tower(tmp_path):
@@ -82,6 +86,28 @@ def test_static_flight_blind_to_the_sensor_loses_a_vehicle_to_the_tower(tmp_path
     assert o["obstacles"]["cells"] == 0
     assert any(loss.startswith("b: no heartbeat") for loss in o["losses"])
     assert o["lost"][0]["vehicle"] == "b"
+    # inspect says who was lost, when and why (text and --json), as the flight did
+    res = runner.invoke(app, ["inspect", o["log"], "--json"])
+    flight = json.loads(res.output)["flight"]
+    assert flight["lost"] == o["lost"] and flight["lost"][0]["why"].startswith("no heartbeat")
+    text = runner.invoke(app, ["inspect", o["log"]]).output
+    lost = o["lost"][0]
+    assert f"lost b: {lost['why']} (at {lost['at_s']:.1f} s)" in text
+
+
+def test_a_sensor_too_short_to_stop_in_time_ends_in_a_collision_the_ground_names(tmp_path):
+    # a 5 m sensor: b senses the tower about half a second before it reaches it, too late
+    # for the hold; the ground sees its heartbeat stop with its last fix at the echo
+    o = _fly(tmp_path, "--obstacle-range", "5", "--time-limit", "300")
+    assert o["sim_lost"] == {"b": "collision with an obstacle at 20 m"}
+    (lost,) = o["lost"]
+    assert lost["vehicle"] == "b" and lost["near_obstacle_m"] <= 4.0
+    assert lost["why"].startswith("no heartbeat") and lost["why"].endswith(
+        "from a sensed obstacle: most likely a collision"
+    )
+    assert o["obstacles"]["cells"] >= 1 and o["covered_fraction"] == 1.0  # a took b's rest
+    res = runner.invoke(app, ["inspect", o["log"]])
+    assert f"lost b: {lost['why']}" in res.output
 
 
 @pytest.mark.parametrize(

@@ -307,3 +307,19 @@ def test_fence_breach_takes_the_configured_action(action: int, mode: Mode, says:
     finally:
         g.close()
         sim.stop()
+
+
+@pytest.mark.parametrize(("cell_m", "range_m"), [(20.0, 50.0), (40.0, 100.0), (60.0, 150.0)])
+def test_the_flights_sensor_reaches_every_cell_a_vehicle_could_move_to_next(cell_m, range_m):
+    # fly --sim --world: by default the sensor sees past the neighbour cells' far corners
+    # (a diagonal neighbour's far corner is 1.5 cells across, 2.12 cells away from the
+    # centre), so a vehicle knows every cell it may step into before it moves
+    from sim.launch import flight_sim_config
+
+    world = ROOT / "missions" / "worlds" / "example-world.geojson"
+    cfg = flight_sim_config(1, *HOME, 20.0, world=str(world), cell_m=cell_m)
+    assert cfg.obstacle_range_m == range_m >= math.hypot(1.5, 1.5) * cell_m
+    assert flight_sim_config(1, *HOME, 20.0, world=str(world), cell_m=cell_m,
+                             obstacle_range_m=30.0).obstacle_range_m == 30.0  # fmt: skip
+    with pytest.raises(ValueError, match="--obstacle-range: the distance sensor comes with a"):
+        flight_sim_config(1, *HOME, 20.0, obstacle_range_m=30.0)
