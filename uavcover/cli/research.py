@@ -17,7 +17,7 @@ RayOption = Annotated[
     typer.Option(
         metavar="ADDRESS",
         help="Run on Ray: local (a runtime on this machine), auto (the cluster `ray start` "
-        "made) or ray://HOST:PORT; needs uavcover[cluster]. See docs/cluster.md.",
+        "made) or ray://HOST:PORT; needs uavcover\\[cluster]. See docs/cluster.md.",
     ),
 ]
 WorkersOption = Annotated[

@@ -253,10 +253,10 @@ def plot(sweep: Sweep, records: list[dict[str, Any]], path: Path) -> None:
     axes[0][0].legend(fontsize=8)
     fig.suptitle(f"{Path(sweep.path).name}: {sweep.algo}", fontsize=10)
     fig.tight_layout()
-    with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".png", delete=False) as tmp:
-        fig.savefig(tmp.name, dpi=110)
+    png = io.BytesIO()
+    fig.savefig(png, format="png", dpi=110)
     plt.close(fig)
-    os.replace(tmp.name, path)
+    write_atomic(path, png.getvalue())
 
 
 def _cell(value: Any) -> str:
