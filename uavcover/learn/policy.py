@@ -12,6 +12,7 @@ serve only teams of the size they were trained with.
 
 from __future__ import annotations
 
+import copy
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -139,13 +140,17 @@ class LearnedPlanner:
         seed: int = 0,
         name: str = "emac",
         shield: bool = True,
+        greedy_first: bool = False,
     ) -> None:
         self.name = name
         self.policy = LoadedPolicy(policy)
         self.sample = sample
         self.shield = shield
         self.seed = seed
-        self._gen: Any = None  # a torch.Generator, made when sampling needs one
+        # with sample, environment 0 still acts greedily: a plan search's first candidate
+        # is the greedy plan (`mission.plan`)
+        self.greedy_first = greedy_first
+        self._gen: Any = None  # made when sampling needs one
         self._plan: list[tuple[int, int, np.ndarray]] = []
 
     def reset(self, env: CoverageEnv) -> None:
@@ -177,26 +182,43 @@ class LearnedPlanner:
         generator for the whole batch."""
         return not self.sample
 
+    def searching(self, seed: int = 0) -> LearnedPlanner:
+        """A copy for a plan search (`mission.plan.search_rollout`): it samples from the
+        policy with its own generator, environment 0 acting greedily."""
+        other = copy.copy(self)
+        other.sample, other.greedy_first, other.seed, other._gen = True, True, seed, None
+        return other
+
     @property
     def gen(self) -> Any:
-        """The torch.Generator that sampling draws from (torch is imported only here)."""
+        """What sampling draws from: a numpy Generator for a numpy policy (planning stays
+        torch-free), else a torch.Generator (torch is imported only here)."""
         if self._gen is None:
-            import torch
+            if self.policy.numpy:
+                self._gen = np.random.default_rng(self.seed)
+            else:
+                import torch
 
-            self._gen = torch.Generator().manual_seed(self.seed)
+                self._gen = torch.Generator().manual_seed(self.seed)
         return self._gen
 
     def __call__(self, env: CoverageEnv) -> np.ndarray:
         mask = moves_first(env.action_mask())
         sample = self.sample and self.policy.family != "iql"
+        greedy = None
+        if sample and self.greedy_first:
+            greedy = np.arange(env.num_envs) == 0
         if self.policy.numpy:
             logits = np.where(mask, self._numpy_logits(env), np.float32(NEG_INF))
             if not self.shield and not sample:
                 return logits.argmax(-1)
             if self.shield:
                 return shielded_actions(
-                    env, logits, sample=sample, generator=self.gen if sample else None
+                    env, logits, sample, self.gen if sample else None, greedy
                 )
+            noisy = logits - np.log(-np.log(self.gen.random(logits.shape)))  # Gumbel-max
+            picks = noisy.argmax(-1)
+            return picks if greedy is None else np.where(greedy[:, None], logits.argmax(-1), picks)
         else:
             import torch
 
@@ -205,15 +227,17 @@ class LearnedPlanner:
             logits = torch.where(torch.from_numpy(mask), logits, torch.full_like(logits, NEG_INF))
             if self.shield:
                 return shielded_actions(
-                    env, logits, sample=sample, generator=self.gen if sample else None
+                    env, logits, sample, self.gen if sample else None, greedy
                 )
             if not sample:
                 return logits.argmax(-1).numpy()
         import torch
 
         probs = torch.softmax(torch.as_tensor(logits), -1).reshape(-1, logits.shape[-1])
-        picks = torch.multinomial(probs, 1, generator=self.gen)
-        return picks.reshape(logits.shape[:-1]).numpy()
+        picks = torch.multinomial(probs, 1, generator=self.gen).reshape(logits.shape[:-1]).numpy()
+        if greedy is not None:
+            picks = np.where(greedy[:, None], torch.as_tensor(logits).argmax(-1).numpy(), picks)
+        return picks
 
     def _numpy_logits(self, env: CoverageEnv) -> np.ndarray:
         """(E, n, 9) logits of a numpy EMAC actor."""

@@ -25,14 +25,16 @@ def shielded_actions(
     scores: Any,
     sample: bool = False,
     generator: Any = None,
+    greedy_rows: np.ndarray | None = None,
 ) -> np.ndarray:
     """Actions (E, n) from scores (E, n, 9) (masked logits; -inf-like = invalid), a numpy
     array or a torch tensor.
 
     greedy: in an agent order that rotates with the step, each agent's highest-scoring
     action that does not collide with the moves chosen before it; sample=True draws from
-    softmax(scores) restricted the same way, with the torch.Generator `generator` (torch
-    is imported only then).
+    softmax(scores) restricted the same way, with `generator`: a numpy Generator
+    (Gumbel-max, no torch) or a torch.Generator (torch is imported only then).
+    greedy_rows: (E,) bool, environments that act greedily even when sampling.
     """
     if not isinstance(scores, np.ndarray):
         scores = scores.detach().cpu().numpy()
@@ -59,13 +61,18 @@ def shielded_actions(
             clash = clash_t | clash_m
             clash[:, 0] = False  # staying put never collides with a teammate's move
             s = np.where(clash, neg, s)
-        if sample:
+        if sample and isinstance(generator, np.random.Generator):
+            # Gumbel-max: argmax(s + Gumbel noise) is a draw from softmax(s), torch-free
+            a = (s - np.log(-np.log(generator.random(s.shape)))).argmax(-1)
+        elif sample:
             import torch
 
             probs = torch.softmax(torch.from_numpy(s), -1)
             a = torch.multinomial(probs, 1, generator=generator).squeeze(-1).numpy()
         else:
             a = s.argmax(-1)
+        if greedy_rows is not None:
+            a = np.where(greedy_rows, s.argmax(-1), a)
         chosen[:, i] = a
         moving = a != 0
         taken_t[:, i] = np.where(moving, t_key[row, i, a], -2)

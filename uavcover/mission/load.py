@@ -97,6 +97,10 @@ class Mission:
     max_items: int
     autopilot: str = "px4"
     """The vehicles' autopilot, px4 or ardupilot: what the mission files declare."""
+    plan_rollouts: int = 8
+    """Rollouts a learned planner plans with: its greedy plan and plan_rollouts - 1 drawn
+    from its policy, on the planner's own model of the mission; the fastest full coverage
+    is kept (`mission.plan.search_rollout`). 1: the greedy plan alone."""
 
 
 def load_mission(path: str | Path) -> Mission:
@@ -220,6 +224,7 @@ def _check(spec: MissionSpec, where: Located, base_dir: Path, text: str, path: s
         max_altitude_m=lim.max_altitude_m,
         max_items=lim.max_items,
         autopilot=spec.autopilot,
+        plan_rollouts=spec.plan_rollouts,
     )
 
 

@@ -23,7 +23,7 @@ import os
 import shutil
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -67,6 +67,8 @@ class PlannerRun:
     track_m: np.ndarray | None = None
     time_s: np.ndarray | None = None
     endurance: list[EnduranceCheck] = field(default_factory=list)
+    rollouts: int = 1
+    """rollouts the plan was chosen from (`search_rollout`; 1: the planner's one rollout)"""
 
     @property
     def completed(self) -> bool:
@@ -90,6 +92,7 @@ class PlannerRun:
             "planner": self.name,
             "steps_to_full_coverage": self.completion_step,
             "steps": int(self.episodes.end_step[0]),
+            "rollouts": self.rollouts,
             "coverage": round(self.coverage, 4),
             "path_length_km": round(float(np.sum(self.track_m)) / 1000, 3),
             "mission_time_s": round(float(np.sum(self.time_s)), 1),
@@ -172,6 +175,59 @@ def rollout(env: CoverageEnv, planner: Any, snapshot_every: int) -> tuple[Episod
             snaps.append((env.t, env.seen_map()[0].copy()))
 
     return run(env, planner, 0, on_step=snapshot), snaps
+
+
+def search_rollout(
+    config: TaskConfig, spec: MapSpec, planner: Any, rollouts: int, snapshot_every: int
+) -> tuple[Episodes, list]:
+    """The best of `rollouts` plans of one planner, as `rollout` returns one plan.
+
+    A decision-time search over the planner's own model of the mission: the rollouts run
+    side by side in one batch on the same map and the same draws of wind and dropout
+    (seed 0 in every row, as the one-plan rollout), row 0 acting greedily and the others
+    sampling from the policy (`planner` is a learned planner's `searching()` copy). The
+    kept row covers the area first (then: the shortest longest path, then the shortest
+    total, then the lowest row), so the result is never slower than the greedy plan.
+    """
+    from uavcover.planners import rollout as run
+
+    env = CoverageEnv(config, num_envs=rollouts, map_spec=spec)
+    snaps: list[tuple[int, np.ndarray]] = []
+
+    def snapshot(env: CoverageEnv) -> None:
+        if env.t % snapshot_every == 0 or env.done.all():
+            snaps.append((env.t, env.seen_map().copy()))
+
+    episodes = run(env, planner, np.zeros(rollouts, dtype=np.int64), on_step=snapshot)
+    best = best_row(episodes)
+    end = int(episodes.end_step[best])
+    kept = [(t, seen[best]) for t, seen in snaps if t < end]
+    kept.append((end, env.seen_map()[best].copy()))  # a finished row's map no longer changes
+    return _one_row(episodes, best, end), kept
+
+
+def best_row(episodes: Episodes) -> int:
+    """The row of a batch of plans that covers the area first; ties go to the shortest
+    longest path, then the shortest total path, then the lowest row."""
+    done_at = np.where(episodes.completed, episodes.completion_time, np.iinfo(np.int64).max)
+    rows = np.arange(len(done_at))
+    lengths = episodes.path_length
+    return int(np.lexsort((rows, lengths.sum(axis=1), lengths.max(axis=1), done_at))[0])
+
+
+def _one_row(episodes: Episodes, row: int, end: int) -> Episodes:
+    """Episodes of row `row` alone, its time axis cut at its last step `end`."""
+    timed = {"coverage_curve", "trail", "trail_active"}
+    return Episodes(
+        **{
+            f.name: (
+                getattr(episodes, f.name)[row : row + 1, : end + 1]
+                if f.name in timed
+                else getattr(episodes, f.name)[row : row + 1]
+            )
+            for f in fields(Episodes)
+        }
+    )
 
 
 def to_missions(mission: Mission, site: Site, episodes: Episodes) -> list[VehicleMission]:
@@ -268,8 +324,18 @@ def plan_mission(
         for name, planner in planner_objs.items():
             t0 = time.perf_counter()
             env = CoverageEnv(config, num_envs=1, map_spec=spec)
-            episodes, snaps = rollout(env, planner, snapshot_every)
-            runs[name] = PlannerRun(name, episodes, env.needed_map()[0].copy(), snaps)
+            search = getattr(planner, "searching", None)  # learned planners can search
+            rollouts = mission.plan_rollouts if search is not None else 1
+            if rollouts > 1:
+                episodes, snaps = search_rollout(
+                    config, spec, search(), rollouts, snapshot_every
+                )
+                env.reset(0)  # the needed map of the (shared) mission map
+            else:
+                episodes, snaps = rollout(env, planner, snapshot_every)
+            runs[name] = PlannerRun(
+                name, episodes, env.needed_map()[0].copy(), snaps, rollouts=rollouts
+            )
             phase(f"plan:{name}", t0)
             t0 = time.perf_counter()
             recorder.planner(runs[name])

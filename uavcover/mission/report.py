@@ -24,13 +24,21 @@ def comparison_table(result: PlanResult) -> Table:
     table.caption = (
         "* flown; steps: to full coverage (> N: not reached in max_steps); km: team path"
     )
+    searched = [r for r in result.runs.values() if r.rollouts > 1]
+    if searched:
+        table.caption += (
+            f"; (best of N): the fastest of N rollouts of the policy, its greedy plan and "
+            f"N - 1 drawn from it (plan_rollouts: {searched[0].rollouts})"
+        )
     for col in ("planner", "steps", "coverage", "km", "time (min)", "longest (min)", "waypoints"):
         table.add_column(col, justify="left" if col == "planner" else "right", no_wrap=True)
     for i, run in enumerate(result.runs.values()):
         row = run.row()
         steps = row["steps_to_full_coverage"]
         table.add_row(
-            run.name + (" *" if i == 0 else ""),
+            run.name
+            + (f" (best of {run.rollouts})" if run.rollouts > 1 else "")
+            + (" *" if i == 0 else ""),
             str(steps) if steps is not None else f"> {row['steps']}",
             f"{row['coverage']:.3f}",
             f"{row['path_length_km']:.2f}",

@@ -116,6 +116,7 @@ class MissionSpec(_Strict):
     team: Annotated[list[VehicleSpec], Field(min_length=1, max_length=64)]
     planners: Annotated[list[StrictStr], Field(min_length=1)] = ["nrl"]
     policy: StrictStr = "builtin"
+    plan_rollouts: Annotated[int, _between(1, 256)] = 8
     max_steps: Annotated[int, _between(1, 100000)] = 400
     factors: FactorsSpec = FactorsSpec()
     output: StrictStr | None = None
