@@ -86,7 +86,10 @@ def bench_train(
 def bench_families(
     planner: Annotated[
         list[str] | None,
-        typer.Option(help="Planner to run (repeatable; default emac, frontier, nrl, lawnmower)."),
+        typer.Option(
+            help="Planner to run (repeatable; default emac, frontier, frontier-plus, nrl, "
+            "lawnmower)."
+        ),
     ] = None,
     trials: Annotated[int, typer.Option(help="Paired trials per family.")] = 100,
     seed: Annotated[int, typer.Option(help="Seed of the first trial (held out: not 0-99).")] = 5000,
@@ -103,7 +106,7 @@ def bench_families(
     from uavcover.planners.base import planner_info, planner_names
     from uavcover.planners.families import markdown_table, run_families
 
-    names = planner or ["emac", "frontier", "nrl", "lawnmower"]
+    names = planner or ["emac", "frontier", "frontier-plus", "nrl", "lawnmower"]
     known = planner_names()
     for name in names:
         if name not in known:
