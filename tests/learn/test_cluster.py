@@ -26,7 +26,8 @@ pytestmark = pytest.mark.timeout(120)
 @pytest.fixture(scope="module", autouse=True)
 def ray_runtime():
     """One Ray runtime for every test here; the commands' `--ray local` join it."""
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    # address="local": a new runtime even where `ray start` left a cluster to join
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
     yield
     ray.shutdown()
 
@@ -53,8 +54,9 @@ def test_a_2x2_sweep_through_ray_writes_its_table_and_best_checkpoint(tmp_path: 
     assert checkpoint["config"]["torch_threads"] == checkpoint["config"]["update_threads"] == 1
     kept = out / "trials" / best["id"] / "policy.pt"
     assert (out / "best.pt").read_bytes() == kept.read_bytes()
-    workers = {json.loads(p.read_text())["worker"] for p in (out / "trials").glob("*.json")}
-    assert len(workers) == 2  # two trials at a time, each in its own worker process
+    records = [json.loads(p.read_text()) for p in (out / "trials").glob("*.json")]
+    assert len({r["worker"] for r in records}) == 2  # two at a time, each in its own process
+    assert all(r["threads"] == {"torch": 1, "numba": 1} for r in records)  # one CPU each
 
 
 def test_eval_through_ray_equals_local_eval_trial_by_trial() -> None:

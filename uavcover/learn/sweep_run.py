@@ -33,6 +33,9 @@ from uavcover.learn.sweep import PLANNER, Sweep, Trial
 
 def run_trial(trial: Trial) -> dict[str, Any]:
     """Train and evaluate one trial on one CPU; its record and output files (as bytes)."""
+    import numba
+    import torch
+
     import uavcover.learn  # noqa: F401  (registers the learned planners in a worker)
     from uavcover.env.config import TaskConfig
     from uavcover.learn import runner
@@ -47,6 +50,7 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         task = TaskConfig(**trial.eval_task)
         s = evaluate(PLANNER[trial.algo], task, trial.eval_trials, trial.eval_seed, policy).summary
         files = pack(folder)
+        threads = {"torch": torch.get_num_threads(), "numba": numba.get_num_threads()}
     record = {
         "id": trial.id,
         "point": trial.point,
@@ -61,6 +65,7 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         "train_s": train["wall_s"],
         "trial_s": round(time.perf_counter() - t0, 3),
         "worker": f"{platform.node()}:{os.getpid()}",
+        "threads": threads,
         "spec": trial.record(),
     }
     return {"record": record, "files": files}
