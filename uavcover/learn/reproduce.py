@@ -180,7 +180,7 @@ def run_tables(
     needed = sorted({r.policy for r in todo if r.policy} - _trained(work), key=list(specs).index)
     jobs = [_TrainJob(key, *specs[key], budget) for key in needed]
     configs = [job.config() for job in jobs]  # checked here, before any work
-    # a training's CPUs: its torch threads (the ppo presets update with 2)
+    # a training's CPUs: as many as it uses torch threads
     cpus = [max(c.torch_threads, c.update_threads) for c in configs]
     for i, files in ex.run(_train, jobs, cpus=cpus):
         _keep_policy(work, jobs[i].key, files)
