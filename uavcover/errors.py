@@ -27,6 +27,10 @@ class ConfigError(InputError):
             text += f" ({fix})"
         super().__init__(text)
 
+    def __reduce__(self) -> tuple[type, tuple[str, str, str]]:
+        # rebuilt from its parts, not from the message: a Ray worker's error is pickled
+        return (type(self), (self.field, self.problem, self.fix))
+
 
 class MissionError(InputError):
     """An invalid mission file, or a mission that fails its safety check."""

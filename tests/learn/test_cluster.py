@@ -97,3 +97,15 @@ def test_reproduce_through_ray_gives_the_sequential_rows_and_resumes(tmp_path: P
         assert a == b, path.name
     again = runner.invoke(app, [*args, "--work", str(tmp_path / "ray"), "--ray", "local"])
     assert again.exit_code == 0 and "table 2:" not in again.output and "trained" not in again.output
+
+
+def test_a_bad_input_error_in_a_worker_is_the_local_one_line() -> None:
+    """A policy that cannot serve the team fails in the worker; the driver prints the same
+    line as the local run (Ray wraps it with the worker's traceback otherwise)."""
+    args = ["eval", "--planner", "iac", "--agents", "2", "--trials", "2"]
+    local = runner.invoke(app, args)
+    remote = runner.invoke(app, [*args, "--ray", "local"])
+    assert local.exit_code == remote.exit_code == 2, remote.output
+    line = local.output.strip().splitlines()[-1]
+    assert line.startswith("error: policy: builtin:iac-16") and "one network per agent" in line
+    assert remote.output.strip().splitlines()[-1] == line

@@ -14,6 +14,7 @@ from uavcover.learn.sweep import SweepError, load_sweep, parse_sweep
 from uavcover.learn.sweep_run import run_sweep
 
 ROOT = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.timeout(120)
 
 #: Tiny trainings: 8 x 8, two agents with 3 x 3 sensors, 16 episodes of 8 environments.
 TINY = """\

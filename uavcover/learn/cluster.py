@@ -92,12 +92,23 @@ class RayExecutor:
                     pending[task.options(num_cpus=need[i]).remote(jobs[i])] = i
                 done, _ = ray.wait(list(pending), num_returns=1)
                 i = pending.pop(done[0])
-                yield i, ray.get(done[0])
+                yield i, _result(ray, done[0])
         finally:
             for ref in pending:
                 # not force=True: force-killed workers, then ray.shutdown(), aborted Ray
                 # 2.61 on Ctrl-C (a failed check in its task manager)
                 ray.cancel(ref)
+
+
+def _result(ray: Any, ref: Any) -> Any:
+    """A finished task's value; a bad-input error it raised comes back as itself, so the
+    command prints its one line (Ray wraps it with the worker's traceback)."""
+    try:
+        return ray.get(ref)
+    except ray.exceptions.RayTaskError as err:
+        if isinstance(err.cause, InputError):
+            raise err.cause from None
+        raise
 
 
 def import_ray() -> Any:
