@@ -15,6 +15,7 @@ from uavcover.link.coverage import CoverageTracker
 from uavcover.link.discovery import Discovery
 from uavcover.link.envstate import flight_env
 from uavcover.link.fly_base import FlightVehicle
+from uavcover.link.fly_reactive import target_unsafe
 from uavcover.link.fly_static import replan_missions
 from uavcover.link.obstacles import Scan
 from uavcover.link.telemetry import Fix, VehicleState
@@ -159,3 +160,7 @@ def test_sensed_cells_enter_the_planners_knowledge_as_blocked_cells():
     assert env.pos[0, 0].tolist() == [5, 3]
     assert d.crosses(np.array([[5.5, 3.5], [5.5, 7.5]]))  # a route east crosses it
     assert not d.crosses(np.array([[1.5, 3.5], [1.5, 7.5]]))
+    # a reactive target chosen before the sensing is decided again when it is now unsafe:
+    # the target itself, or the straight way to it, enters the sensed cell
+    assert target_unsafe(d, (5.5, 3.5), (5, 4)) and target_unsafe(d, (5.5, 3.1), (5, 5))
+    assert not target_unsafe(d, (5.5, 3.5), (4, 3)) and not target_unsafe(d, (4.5, 3.5), (4, 5))

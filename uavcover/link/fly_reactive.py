@@ -35,6 +35,7 @@ from scipy import ndimage
 from uavcover.env.actions import DELTAS
 from uavcover.errors import LinkError, MissionError
 from uavcover.link import commands as cmd
+from uavcover.link.discovery import Discovery
 from uavcover.link.envstate import flight_env, free_cells
 from uavcover.link.fly_base import TICK_S, Flight, FlightVehicle
 from uavcover.link.fly_static import RELAUNCH_MIN_PCT
@@ -58,6 +59,8 @@ class ReactiveFlight(Flight):
         self._fallback = False
         self._fallback_until = 0.0  # flight s: the fallback holds at least one window
         self._climbing: set[int] = set()  # sysids sent up again, not yet at altitude
+        self._targets_seen = 0  # the discovery version the targets were last checked at
+        self._redecide: set[int] = set()  # sysids whose target a new sensing made unsafe
         # Decisions before any vehicle flies (the whole team, and a team of one as after
         # losses): compiled code (numba) is built now, not in the air, where a pause of
         # seconds is a vehicle that stops progressing.
@@ -101,6 +104,7 @@ class ReactiveFlight(Flight):
                 "(inside sensed obstacles wider than its footprint)"
             )
         self._watch_progress()
+        self._check_targets(flying)
         if flying:
             self._reactive_step(flying)
         self._stream_targets()
@@ -234,7 +238,8 @@ class ReactiveFlight(Flight):
         """
         flight_s = self._flight_s()
         timed_out = flight_s >= self._decide_at
-        ready = alive if timed_out else [v for v in alive if self._reached(v)]
+        ready = [v for v in alive if timed_out or v.sysid in self._redecide or self._reached(v)]
+        self._redecide.clear()
         if not ready:
             return
         self._decide_at = flight_s + 3 * self.site.grid.cell_m / self.mission.speed_m_s
@@ -274,6 +279,28 @@ class ReactiveFlight(Flight):
             taken.add(nxt)
             v.heading = (nxt[0] - here[0], nxt[1] - here[1])
             v.target = nxt
+
+    def _check_targets(self, flying: list[FlightVehicle]) -> None:
+        """When something new is sensed: a vehicle whose target cell is now blocked, or
+        whose way there from where it is enters a sensed cell, gets a new decision at
+        once. A target is chosen on what was known at its decision; at 40x under load a
+        vehicle once flew on to such a target, sensed 2 to 5 flight seconds before it got
+        there, and hit the building."""
+        if self.discovery.version == self._targets_seen:
+            return
+        self._targets_seen = self.discovery.version
+        for v in flying:
+            f = v.state.fix
+            if v.target is None or f is None:
+                continue
+            here = self.tracker.position(f.lat_deg, f.lon_deg)
+            if target_unsafe(self.discovery, here, v.target):
+                self._redecide.add(v.sysid)
+                self.log.say(
+                    f"{v.vehicle_id}: target {v.target} crosses what was just sensed: "
+                    "decided again",
+                    "warning",
+                )
 
     def _toward_uncovered(
         self, v: FlightVehicle, here: tuple[int, int], taken: set[tuple[int, int]]
@@ -315,3 +342,13 @@ class ReactiveFlight(Flight):
                 aim = beyond
             lat, lon = self.site.grid.cell_to_geo(np.array([aim]))[0]
             cmd.position_target(v.link, v.sysid, float(lat), float(lon), alt)
+
+
+def target_unsafe(
+    discovery: Discovery, here_rc: tuple[float, float], target: tuple[int, int]
+) -> bool:
+    """Whether a vehicle at continuous grid position `here_rc` (row, col; a cell's centre
+    is its index + 0.5) flying straight to the centre of cell `target` enters a sensed
+    cell (the target included)."""
+    rc = np.array([here_rc, (target[0] + 0.5, target[1] + 0.5)], dtype=float)
+    return discovery.crosses(rc)
