@@ -45,5 +45,9 @@ def test_emac_covers_the_example_through_its_world_and_brings_everyone_home(tmp_
 @pytest.mark.slow
 def test_static_missions_flown_blind_lose_vehicles_to_the_obstacles(tmp_path):
     o = _fly(tmp_path, "--mode", "static", "--planner", "emac", "--ignore-obstacles")
-    assert o["sim_lost"] and all(w.startswith("collision") for w in o["sim_lost"].values())
-    assert len(o["losses"]) == len(o["sim_lost"]) and o["covered_fraction"] < 0.99
+    # two or three of the three in every run so far; the survivors' re-plans may still
+    # cover the area (with the generalist, its last survivor once did, then flew into a
+    # building on its straight way home): what blind flight costs is the vehicles
+    assert len(o["sim_lost"]) >= 2, o
+    assert all(w.startswith("collision") for w in o["sim_lost"].values())
+    assert len(o["losses"]) == len(o["sim_lost"]) and o["obstacles"]["cells"] == 0
