@@ -61,7 +61,12 @@ from numba import njit, prange
 
 from uavcover.env.actions import DELTAS, WIND_NEIGHBOURS, WIND_RISK_WEIGHT
 from uavcover.env.belief import believed_positions
-from uavcover.env.isolation import ISOLATION_BONUS, ISOLATION_MAX, ISOLATION_WINDOW
+from uavcover.env.isolation import (
+    ISOLATION_BONUS,
+    ISOLATION_MAX,
+    ISOLATION_WINDOW,
+    bonus_applies,
+)
 from uavcover.env.kernels import BFS_UNREACHED, bfs_plane, risk_near
 
 FEATURES: tuple[str, ...] = (
@@ -218,9 +223,9 @@ def _fill(
     mask (E, n, 9); scalars (E, n, 5); shared: every agent has the same view (no delay),
     so the map, the BFS and the assignment are computed once per environment; gusts
     (9, 2) the wind neighbours of each move, p_half half the wind probability and weight
-    the price of a gust collision (steps per unit probability); bonus the assignment's
-    extra count of an isolated cell (`env.isolation`); out (E, n, 9, F) float32, zeroed
-    by the caller.
+    the price of a gust collision (steps per unit probability); bonus (E,) the
+    assignment's extra count of an isolated cell (`env.isolation`); out (E, n, 9, F)
+    float32, zeroed by the caller.
     """
     e_len, n, h, w = known.shape
     cap = 4 * (h + w)
@@ -322,13 +327,13 @@ def _fill(
                     g_base[j] = g_base[same]
                 else:
                     if j == 0:  # the isolated cells count more (`env.isolation`)
-                        _gain_weights(unseen, h, w, bonus, integral, count, weights)
+                        _gain_weights(unseen, h, w, bonus[e], integral, count, weights)
                     _box_gains(weights, h, w, ks[j] // 2, integral, g_base[j])
             for _round in range(n):
                 for r in range(h):
                     for c in range(w):
                         src[r, c] = unseen[r, c] and not claimed[r, c]
-                _gain_weights(src, h, w, bonus, integral, count, weights)
+                _gain_weights(src, h, w, bonus[e], integral, count, weights)
                 done_k = np.zeros(n, np.bool_)
                 for j in range(n):
                     if not todo[j] or done_k[j]:
@@ -536,7 +541,7 @@ def action_features(env) -> np.ndarray:
         WIND_NEIGHBOURS,
         0.5 * cfg.wind,
         WIND_RISK_WEIGHT,
-        ISOLATION_BONUS,
+        ISOLATION_BONUS * bonus_applies(env.sensor_k, area.sum(axis=(1, 2)), cfg.wind),
         out,
     )
     # wind risk: the share of the move's two gust directions that are invalid moves

@@ -7,7 +7,7 @@ default task and on mission-like areas most of the time above the optimum is tha
 endgame. A cell is *isolated* when few unseen cells lie around it (at most
 `ISOLATION_MAX` in the `ISOLATION_WINDOW` x `ISOLATION_WINDOW` window centred on it);
 counting such a cell `ISOLATION_BONUS` extra times in a footprint's gain makes the team
-pick it up while it is near.
+pick it up while it is near (where that pays: `bonus_applies`).
 
 The three numbers were chosen on tuning seeds only (frontier with the bonus, 200
 default-task and 24 x 24 trials from seed 7000, and 60 mission-like areas: tilted
@@ -26,12 +26,31 @@ ISOLATION_BONUS = 5
 ISOLATION_WINDOW = 5
 #: a cell with at most this many unseen cells in its window (itself included) is isolated
 ISOLATION_MAX = 6
+#: a team whose footprints together hold this share of the area's cells is crowded
+CROWDED_SHARE = 0.75
 
 
-def gain_weights(unseen: np.ndarray, bonus: int = ISOLATION_BONUS) -> np.ndarray:
-    """(..., H, W) int32 weight of each cell in a footprint's gain: 1 per unseen cell,
-    1 + bonus per isolated one, 0 elsewhere. unseen: (..., H, W) bool."""
+def bonus_applies(sensor_k: np.ndarray, area_cells: np.ndarray, wind: float) -> np.ndarray:
+    """(E,) bool: where counting isolated cells more pays. Not under wind: the isolated
+    cells lie along edges and obstacles, where a gust turns a move into a collision (with
+    the bonus the learned policy collided 0.24 times per trial at wind 0.2, without it
+    0.20, frontier 0.23). Not for a crowded team, whose footprints together hold
+    `CROWDED_SHARE` of the area (8 agents with k = 7 on 22 x 22: 10.19 steps with the
+    bonus, 9.85 without, frontier 10.07): it sweeps past nothing, and the bonus only draws
+    agents onto the same few cells. Both on the tuning seeds (200 trials from 7000).
+    sensor_k: (n,) sensor sides; area_cells: (E,) cells of each environment's area."""
+    swath = float(np.sum(np.asarray(sensor_k, dtype=np.float64) ** 2))
+    return (swath < CROWDED_SHARE * np.asarray(area_cells)) & (wind <= 0)
+
+
+def gain_weights(unseen: np.ndarray, bonus: int | np.ndarray = ISOLATION_BONUS) -> np.ndarray:
+    """(E, ..., H, W) int32 weight of each cell in a footprint's gain: 1 per unseen cell,
+    1 + bonus per isolated one, 0 elsewhere. unseen: (E, ..., H, W) bool; bonus: one int,
+    or (E,) per environment."""
     m = np.asarray(unseen, dtype=np.int32)
+    bonus = np.asarray(bonus, dtype=np.int32)
+    if bonus.ndim == 1:
+        bonus = bonus.reshape(-1, *([1] * (m.ndim - 1)))
     isolated = box_sum(m, ISOLATION_WINDOW) <= ISOLATION_MAX
     return m * (1 + bonus * isolated).astype(np.int32)
 

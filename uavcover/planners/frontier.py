@@ -37,7 +37,7 @@ import numpy as np
 
 from uavcover.env.belief import believed_positions
 from uavcover.env.core import CoverageEnv
-from uavcover.env.isolation import ISOLATION_BONUS, gain_weights
+from uavcover.env.isolation import ISOLATION_BONUS, bonus_applies, gain_weights
 from uavcover.planners.grid import UNREACHED, bfs_distance, box_sum
 from uavcover.planners.steer import Steerer
 
@@ -61,7 +61,8 @@ class FrontierPlanner:
           instead of where they were heard. Off by default, so that `frontier` stays the
           plain greedy baseline; the learned policy's features use it.
     isolation_bonus: count an isolated unseen cell this many extra times in a target's
-          gain (`env.isolation`), so that the team picks up what greed leaves behind. 0
+          gain (`env.isolation`), so that the team picks up what greed leaves behind,
+          where that pays (not under wind nor for a crowded team: `bonus_applies`). 0
           (plain frontier) by default, for the same reason; `frontier-plus` is frontier
           with both.
     """
@@ -99,6 +100,10 @@ class FrontierPlanner:
         # this matters only for 1 x 1 sensors); unknown cells are assumed free
         near = _around_agents(env)
         traversable = ~(env.blocked_map()[:, None] & (known | ~area | near[:, None]))
+        # the bonus per environment, where it pays (`env.isolation.bonus_applies`)
+        self._bonus = self.isolation_bonus * bonus_applies(
+            env.sensor_k, env.instances.area.sum(axis=(1, 2)), env.config.wind
+        )
         if env.config.comm_delay > 0:
             self.targets = self._delayed_targets(env, unseen, known, traversable)
         else:
@@ -109,7 +114,7 @@ class FrontierPlanner:
                 traversable,
                 self.beta,
                 claim_margin=self.claim_margin,
-                isolation_bonus=self.isolation_bonus,
+                isolation_bonus=self._bonus,
             )
         idle = (self.targets == env.pos).all(axis=-1)
         return self.steer.step(env, self.targets, traversable, idle)
@@ -136,7 +141,7 @@ class FrontierPlanner:
                 pos,
                 alive,
                 self.claim_margin,
-                self.isolation_bonus,
+                self._bonus,
             )
             targets[:, i] = mine[:, i]
         return targets
@@ -160,7 +165,7 @@ def assign_targets(
     pos: np.ndarray | None = None,
     live: np.ndarray | None = None,
     claim_margin: int = 1,
-    isolation_bonus: int = 0,
+    isolation_bonus: int | np.ndarray = 0,
 ) -> np.ndarray:
     """Greedy coordinated targets (E, n, 2); an agent with nothing to do gets its own cell.
 
@@ -168,7 +173,8 @@ def assign_targets(
     pos, live: the team's positions (E, n, 2) and active agents (E, n) as the planner
     knows them (default: the true ones).
     claim_margin: a chosen target claims its footprint grown by this many cells.
-    isolation_bonus: extra count of an isolated unseen cell in a gain (`env.isolation`).
+    isolation_bonus: extra count of an isolated unseen cell in a gain (`env.isolation`):
+    one int, or (E,) per environment.
 
     unseen, known, traversable: (E, n, H, W) bool, agent i's view of its environment, or
     (E, 1, H, W) when the whole team shares one view (no communication delay).
@@ -249,13 +255,15 @@ def _around_agents(env: CoverageEnv) -> np.ndarray:
     return near[:, 1:-1, 1:-1]
 
 
-def _gains(unseen: np.ndarray, ks: np.ndarray, isolation_bonus: int = 0) -> np.ndarray:
+def _gains(
+    unseen: np.ndarray, ks: np.ndarray, isolation_bonus: int | np.ndarray = 0
+) -> np.ndarray:
     """Unseen cells in agent i's own k_i footprint around every cell, (E, n, H, W) int32;
     with isolation_bonus, isolated ones count 1 + bonus (`env.isolation.gain_weights`).
 
     unseen: (E, n, H, W), or (E, 1, H, W) shared by the team (one box sum per sensor size).
     """
-    if isolation_bonus:
+    if np.any(isolation_bonus):
         unseen = gain_weights(unseen, isolation_bonus)
     e, _, h, w = unseen.shape
     out = np.zeros((e, len(ks), h, w), dtype=np.int32)
