@@ -254,6 +254,7 @@ def _fill(
         weights = np.empty((h, w), np.int32)
         rdist = np.empty((h, w), np.float64)
         settled = np.empty((h, w), np.bool_)
+        move_cost = np.empty(9, np.float64)
         team = np.empty((n, 2), np.int64)
         target = np.empty((n, 2), np.int64)
         todo = np.empty(n, np.bool_)
@@ -440,8 +441,8 @@ def _fill(
                     # (`steer`: cost-to-go plus the gust risk of the move itself), which
                     # may be longer than the shortest one
                     risk_near(trav, tr, tc, pr, pc, rdist, settled, deltas, gusts, p_half, weight)
-                    best = np.inf
                     for a in range(1, 9):
+                        move_cost[a] = np.inf
                         r = pr + deltas[a, 0]
                         c = pc + deltas[a, 1]
                         if mask[e, i, a] and 0 <= r < h and 0 <= c < w:
@@ -449,19 +450,13 @@ def _fill(
                             for g in range(2):
                                 if not mask[e, i, gusts[a, g]]:
                                     bad += 1.0
-                            best = min(best, rdist[r, c] + weight * p_half * bad)
+                            move_cost[a] = rdist[r, c] + weight * p_half * bad
+                    best = move_cost[1:].min()
                     if best < np.inf:
                         to_target = 0
                         for a in range(1, 9):
-                            r = pr + deltas[a, 0]
-                            c = pc + deltas[a, 1]
-                            if mask[e, i, a] and 0 <= r < h and 0 <= c < w:
-                                bad = 0.0
-                                for g in range(2):
-                                    if not mask[e, i, gusts[a, g]]:
-                                        bad += 1.0
-                                if rdist[r, c] + weight * p_half * bad <= best + 1e-9:
-                                    to_target |= 1 << a
+                            if move_cost[a] <= best + 1e-9:
+                                to_target |= 1 << a
                 for a in range(9):
                     if not mask[e, i, a]:
                         continue

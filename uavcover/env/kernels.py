@@ -72,6 +72,17 @@ def _legal_move(free, r, c, dr, dc, h, w):
     return dr == 0 or dc == 0 or (free[r + dr, c] and free[r, c + dc])
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _gusts_illegal(free, r, c, a, deltas, gusts, h, w):
+    """How many of move a's two gust directions are illegal from (r, c), as a float."""
+    bad = 0.0
+    for g in range(2):
+        d = gusts[a, g]
+        if not _legal_move(free, r, c, deltas[d, 0], deltas[d, 1], h, w):
+            bad += 1.0
+    return bad
+
+
 @njit(cache=True, nogil=True)
 def risk_plane(
     free: np.ndarray,
@@ -128,13 +139,7 @@ def risk_plane(
                 continue
             if not _legal_move(free, ur, uc, dr, dc, h, w):
                 continue
-            bad = 0.0
-            g1 = gusts[a, 0]
-            g2 = gusts[a, 1]
-            if not _legal_move(free, ur, uc, deltas[g1, 0], deltas[g1, 1], h, w):
-                bad += 1.0
-            if not _legal_move(free, ur, uc, deltas[g2, 0], deltas[g2, 1], h, w):
-                bad += 1.0
+            bad = _gusts_illegal(free, ur, uc, a, deltas, gusts, h, w)
             cand = dist[vr, vc] + 1.0 + weight * p_half * bad
             if cand < dist[ur, uc] - 1e-9:
                 dist[ur, uc] = cand
@@ -196,13 +201,7 @@ def risk_near(
                 continue
             if not _legal_move(free, ur, uc, dr, dc, h, w):
                 continue
-            bad = 0.0
-            g1 = gusts[a, 0]
-            g2 = gusts[a, 1]
-            if not _legal_move(free, ur, uc, deltas[g1, 0], deltas[g1, 1], h, w):
-                bad += 1.0
-            if not _legal_move(free, ur, uc, deltas[g2, 0], deltas[g2, 1], h, w):
-                bad += 1.0
+            bad = _gusts_illegal(free, ur, uc, a, deltas, gusts, h, w)
             cand = d + 1.0 + weight * p_half * bad
             if cand < dist[ur, uc] - 1e-9:
                 dist[ur, uc] = cand
