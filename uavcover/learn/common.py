@@ -87,7 +87,8 @@ class RunSettings:
     """torch CPU threads while collecting episodes: 1, since the networks are small and the
     env's compiled kernels use the cores"""
     update_threads: int = 1
-    """torch CPU threads during the update (the env is idle then; the ppo presets use 2)"""
+    """torch CPU threads during the update (the env is idle then); every preset uses 1: on a
+    loaded 2-core machine 2 threads thrashed (docs/learning.md, throughput)"""
     # evaluation during training (the paper: every 100 episodes, 40 greedy episodes)
     eval_every: int = 100
     """episodes between greedy evaluations"""
