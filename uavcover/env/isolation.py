@@ -2,9 +2,9 @@
 
 Greedy frontier assignment scores a target by the unseen cells its footprint gains per
 step. A cell or two left in a corner or along an edge is worth little next to the open
-area beside it, so the team sweeps past and flies back for it at the end: on the
-default task and on mission-like areas most of the time above the optimum is that
-endgame. A cell is *isolated* when few unseen cells lie around it (at most
+area beside it, so the team sweeps past and flies back for it at the end (on the
+example missions the learned policy's slow plans ended with one such cell left for a
+dozen steps). A cell is *isolated* when few unseen cells lie around it (at most
 `ISOLATION_MAX` in the `ISOLATION_WINDOW` x `ISOLATION_WINDOW` window centred on it);
 counting such a cell `ISOLATION_BONUS` extra times in a footprint's gain makes the team
 pick it up while it is near (where that pays: `bonus_applies`).
@@ -33,8 +33,8 @@ CROWDED_SHARE = 0.75
 def bonus_applies(sensor_k: np.ndarray, area_cells: np.ndarray, wind: float) -> np.ndarray:
     """(E,) bool: where counting isolated cells more pays. Not under wind: the isolated
     cells lie along edges and obstacles, where a gust turns a move into a collision (with
-    the bonus the learned policy collided 0.24 times per trial at wind 0.2, without it
-    0.20, frontier 0.23). Not for a crowded team, whose footprints together hold
+    the bonus the learned policy collided 0.30 times per trial at wind 0.2, 0.24 with a
+    bonus of 2, without it 0.20; frontier 0.23). Not for a crowded team, whose footprints together hold
     `CROWDED_SHARE` of the area (8 agents with k = 7 on 22 x 22: 10.19 steps with the
     bonus, 9.85 without, frontier 10.07): it sweeps past nothing, and the bonus only draws
     agents onto the same few cells. Both on the tuning seeds (200 trials from 7000).
