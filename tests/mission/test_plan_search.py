@@ -87,3 +87,6 @@ def test_best_row_prefers_full_coverage_then_the_shortest_longest_path() -> None
                 [[10, 10], [5, 5], [20, 4], [12, 12], [12, 12]])  # fmt: skip
     assert best_row(eps) == 3
     assert best_row(batch([False, False], [60, 60], [[9, 9], [8, 9]])) == 1
+    partial = batch([False, False], [60, 60], [[9, 9], [8, 9]])
+    partial.coverage[:] = [0.99, 0.98]  # neither covers: the one that covers more
+    assert best_row(partial) == 0

@@ -34,10 +34,11 @@ def bonus_applies(sensor_k: np.ndarray, area_cells: np.ndarray, wind: float) -> 
     """(E,) bool: where counting isolated cells more pays. Not under wind: the isolated
     cells lie along edges and obstacles, where a gust turns a move into a collision (with
     the bonus the learned policy collided 0.30 times per trial at wind 0.2, 0.24 with a
-    bonus of 2, without it 0.20; frontier 0.23). Not for a crowded team, whose footprints together hold
-    `CROWDED_SHARE` of the area (8 agents with k = 7 on 22 x 22: 10.19 steps with the
-    bonus, 9.85 without, frontier 10.07): it sweeps past nothing, and the bonus only draws
-    agents onto the same few cells. Both on the tuning seeds (200 trials from 7000).
+    bonus of 2, without it 0.20; frontier 0.23). Not for a crowded team, whose
+    footprints together hold `CROWDED_SHARE` of the area (8 agents with k = 7 on
+    22 x 22: 10.19 steps with the bonus, 9.85 without, frontier 10.07): it sweeps past
+    nothing, and the bonus only draws agents onto the same few cells. Both on the tuning
+    seeds (200 trials from 7000).
     sensor_k: (n,) sensor sides; area_cells: (E,) cells of each environment's area."""
     swath = float(np.sum(np.asarray(sensor_k, dtype=np.float64) ** 2))
     return (swath < CROWDED_SHARE * np.asarray(area_cells)) & (wind <= 0)

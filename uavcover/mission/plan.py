@@ -207,12 +207,14 @@ def search_rollout(
 
 
 def best_row(episodes: Episodes) -> int:
-    """The row of a batch of plans that covers the area first; ties go to the shortest
-    longest path, then the shortest total path, then the lowest row."""
+    """The row of a batch of plans that covers the area first (if none does, the one that
+    covers most); ties go to the shortest longest path, then the shortest total path,
+    then the lowest row."""
     done_at = np.where(episodes.completed, episodes.completion_time, np.iinfo(np.int64).max)
     rows = np.arange(len(done_at))
     lengths = episodes.path_length
-    return int(np.lexsort((rows, lengths.sum(axis=1), lengths.max(axis=1), done_at))[0])
+    keys = (rows, lengths.sum(axis=1), lengths.max(axis=1), -episodes.coverage, done_at)
+    return int(np.lexsort(keys)[0])
 
 
 def _one_row(episodes: Episodes, row: int, end: int) -> Episodes:
