@@ -161,6 +161,11 @@ def _box_gains(unseen_map, h, w, q, integral, gain):
 def _gain_weights(mask, h, w, bonus, integral, count, weights):
     """weights (H, W) int32 = `env.isolation.gain_weights` of mask (H, W) bool: 1 per
     cell of mask, 1 + bonus where at most ISOLATION_MAX mask cells lie in its window."""
+    if bonus == 0:  # under wind or for a crowded team: no window sums to count
+        for r in range(h):
+            for c in range(w):
+                weights[r, c] = 1 if mask[r, c] else 0
+        return
     _box_gains(mask, h, w, ISOLATION_WINDOW // 2, integral, count)
     for r in range(h):
         for c in range(w):

@@ -32,7 +32,7 @@ from uavcover.learn.inputs import (
     policy_obs,
 )
 from uavcover.learn.npactor import NumpyEmacActor, load_npz
-from uavcover.learn.shield import shielded_actions
+from uavcover.learn.shield import gumbel_argmax, shielded_actions
 from uavcover.learn.tasks import GENERAL_SENSORS
 
 BUILTIN_PREFIX = "builtin:"
@@ -216,8 +216,7 @@ class LearnedPlanner:
                 return shielded_actions(
                     env, logits, sample, self.gen if sample else None, greedy
                 )
-            noisy = logits - np.log(-np.log(self.gen.random(logits.shape)))  # Gumbel-max
-            picks = noisy.argmax(-1)
+            picks = gumbel_argmax(logits, self.gen)
             return picks if greedy is None else np.where(greedy[:, None], logits.argmax(-1), picks)
         else:
             import torch

@@ -20,6 +20,12 @@ from uavcover.env.actions import DELTAS
 from uavcover.env.core import CoverageEnv
 
 
+def gumbel_argmax(scores: np.ndarray, generator: np.random.Generator) -> np.ndarray:
+    """A draw from softmax(scores) over the last axis, torch-free: the argmax of the
+    scores plus Gumbel noise. scores (..., 9) -> (...) int."""
+    return (scores - np.log(-np.log(generator.random(scores.shape)))).argmax(-1)
+
+
 def shielded_actions(
     env: CoverageEnv,
     scores: Any,
@@ -62,8 +68,7 @@ def shielded_actions(
             clash[:, 0] = False  # staying put never collides with a teammate's move
             s = np.where(clash, neg, s)
         if sample and isinstance(generator, np.random.Generator):
-            # Gumbel-max: argmax(s + Gumbel noise) is a draw from softmax(s), torch-free
-            a = (s - np.log(-np.log(generator.random(s.shape)))).argmax(-1)
+            a = gumbel_argmax(s, generator)
         elif sample:
             import torch
 

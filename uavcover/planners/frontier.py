@@ -88,6 +88,11 @@ class FrontierPlanner:
     def reset(self, env: CoverageEnv) -> None:
         self.steer = Steerer(env, self.seed, wind_aware=True)
         self.targets = None
+        # the bonus per environment, where it pays (`env.isolation.bonus_applies`): the
+        # areas, the team and the wind are fixed for the episode
+        self._bonus = self.isolation_bonus * bonus_applies(
+            env.sensor_k, env.instances.area.sum(axis=(1, 2)), env.config.wind
+        )
 
     def __call__(self, env: CoverageEnv) -> np.ndarray:
         area = env.instances.area[:, None]
@@ -100,10 +105,6 @@ class FrontierPlanner:
         # this matters only for 1 x 1 sensors); unknown cells are assumed free
         near = _around_agents(env)
         traversable = ~(env.blocked_map()[:, None] & (known | ~area | near[:, None]))
-        # the bonus per environment, where it pays (`env.isolation.bonus_applies`)
-        self._bonus = self.isolation_bonus * bonus_applies(
-            env.sensor_k, env.instances.area.sum(axis=(1, 2)), env.config.wind
-        )
         if env.config.comm_delay > 0:
             self.targets = self._delayed_targets(env, unseen, known, traversable)
         else:
