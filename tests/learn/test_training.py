@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 import torch
@@ -77,6 +81,34 @@ def test_training_is_seeded() -> None:
     for pa, pb in zip(actor_a.parameters(), actor_b.parameters(), strict=True):
         assert torch.equal(pa, pb)
     assert a.curve.rows[-1]["eval_coverage"] == b.curve.rows[-1]["eval_coverage"]
+
+
+def test_a_run_keeps_one_torch_thread_after_the_env_kernels_start() -> None:
+    """numba's OpenMP start-up used to reset torch to every core (10-15 x slower small
+    ops beside a busy core); `start_run` starts it first. A fresh process, since the pool
+    starts once per process."""
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("one CPU: the thread count cannot change")
+    code = (
+        "import torch\n"
+        "from uavcover.env import CoverageEnv\n"
+        "from uavcover.env.features import action_features\n"
+        "from uavcover.learn.common import start_run\n"
+        "from uavcover.learn.emac import EmacConfig\n"
+        "cfg = EmacConfig.ppo()\n"
+        "start_run(cfg)\n"
+        "torch.nn.Linear(300, 64)(torch.ones(2000, 300))\n"  # torch busy first, as in a run
+        "env = CoverageEnv(cfg.task(), 4)\n"
+        "env.reset(0)\n"
+        "action_features(env)\n"
+        "print(torch.get_num_threads())\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS")}
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "1", out.stdout + out.stderr
 
 
 def test_checkpoint_round_trip_loads_with_weights_only(tmp_path) -> None:

@@ -281,12 +281,19 @@ class Rollout:
                 self.pos_flat[t] = pooled_cell(env)
             else:
                 self.pos_flat[t] = env.pos[..., 0] * env.w + env.pos[..., 1]
+            # act only for the environments still playing: a batch runs until its longest
+            # episode ends, and a trained policy finishes most long before (two thirds of
+            # the rows were finished ones on the default task)
+            playing = np.flatnonzero(~env.done)
+            rows = slice(None) if len(playing) == len(env.done) else playing
             with torch.no_grad():
-                obs_t = {k: torch.from_numpy(v) for k, v in obs.items()}
-                a, logp, _ = act(obs_t, torch.from_numpy(mask), False)
-            a_np = a.numpy()
+                obs_t = {k: torch.from_numpy(v[rows]) for k, v in obs.items()}
+                a, logp, _ = act(obs_t, torch.from_numpy(mask[rows]), False)
+            a_np = np.zeros(self.actions.shape[1:], np.int64)
+            a_np[rows] = a.numpy()
             self.actions[t] = a_np
-            self.logp[t] = logp.numpy()
+            self.logp[t] = 0.0
+            self.logp[t][rows] = logp.numpy()
             self.valid[t] = live
             was_done = env.done.copy()
             out = env.step(a_np)
@@ -518,9 +525,20 @@ def clip_each(modules: list[torch.nn.Module], max_norm: float) -> None:
         torch.nn.utils.clip_grad_norm_(module.parameters(), max_norm)
 
 
+def start_numba_threads() -> None:
+    """Start numba's OpenMP thread pool now. Its start-up (at the first parallel kernel)
+    sets the OpenMP thread count that torch shares to every core, which undid a run's
+    one torch thread: small torch ops on two threads beside a busy core ran 10-15 x
+    slower. Setting torch's count after this call keeps it."""
+    from numba.np.ufunc import parallel
+
+    parallel._launch_threads()
+
+
 def start_run(config: RunSettings) -> torch.Generator:
     """Set torch's thread count, seed its global RNG (parameter init) and return the
     generator a run samples with."""
+    start_numba_threads()
     torch.set_num_threads(config.torch_threads)
     torch.manual_seed(config.seed)
     return torch.Generator().manual_seed(config.seed)

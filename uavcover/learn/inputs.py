@@ -5,6 +5,7 @@ the action mask it acts under, and the pooled state its critic reads in training
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from uavcover.env.core import CoverageEnv
 from uavcover.env.features import action_features
@@ -24,17 +25,13 @@ def policy_obs_dims(env: CoverageEnv, teammates: bool) -> dict[int, int]:
     return {g.k: g.obs_dim + extra for g in env.groups}
 
 
-def policy_obs(
-    env: CoverageEnv, teammates: bool, features: bool = False
-) -> dict[int, np.ndarray]:
+def policy_obs(env: CoverageEnv, teammates: bool, features: bool = False) -> dict[int, np.ndarray]:
     """What a learned policy reads: k -> (E, n_k, L_k) float32, the env's observations,
     followed by each agent's teammate view when `teammates`; with `features`, also
     FEATURES_KEY -> (E, n, 9, F) action features (`uavcover.env.features`)."""
     if teammates:
         view = teammate_view(env)
-        out = {
-            g.k: np.concatenate([env.obs[g.k], view[:, g.agents]], axis=-1) for g in env.groups
-        }
+        out = {g.k: np.concatenate([env.obs[g.k], view[:, g.agents]], axis=-1) for g in env.groups}
     else:
         out = dict(env.obs)
     if features:
@@ -51,24 +48,35 @@ def pooled_state(env: CoverageEnv, m: int = 8) -> np.ndarray:
     """
     e, h, w = env.num_envs, env.h, env.w
     full = env.state()
-    maps = full[:, :-1].reshape(e, 3, h, w)
-    integral = np.zeros((e, 3, h + 1, w + 1), np.float32)
-    integral[:, :, 1:, 1:] = maps.cumsum(axis=2).cumsum(axis=3)
     r0, r1 = adaptive_bins(h, m)
     c0, c1 = adaptive_bins(w, m)
-    box = (
-        integral[:, :, r1[:, None], c1[None, :]]
-        - integral[:, :, r0[:, None], c1[None, :]]
-        - integral[:, :, r1[:, None], c0[None, :]]
-        + integral[:, :, r0[:, None], c0[None, :]]
-    )
-    box /= ((r1 - r0)[:, None] * (c1 - c0)[None, :]).astype(np.float32)
     out = np.empty((e, 3 * m * m + 3), np.float32)
-    out[:, : 3 * m * m] = box.reshape(e, -1)
+    _bin_means(full[:, :-1].reshape(e, 3, h, w), r0, r1, c0, c1, out)
     out[:, -3] = full[:, -1]
     out[:, -2] = env.remaining / np.maximum(env.needed_total, 1)
     out[:, -1] = env.active.sum(axis=1) / env.n
     return out
+
+
+@njit(cache=True, nogil=True)
+def _bin_means(maps, r0, r1, c0, c1, out):
+    """out[:, :3 m^2] = the means of maps (E, 3, H, W) over the bins [r0, r1) x [c0, c1)
+    (m each), map by map, row-major: a direct sum costs about one add per cell, where
+    an integral image by numpy's cumsum took most of the critic's input time."""
+    e_len, maps_n, _, _ = maps.shape
+    m_r = len(r0)
+    m_c = len(c0)
+    for e in range(e_len):
+        x = 0
+        for g in range(maps_n):
+            for br in range(m_r):
+                for bc in range(m_c):
+                    total = 0.0
+                    for r in range(r0[br], r1[br]):
+                        for c in range(c0[bc], c1[bc]):
+                            total += maps[e, g, r, c]
+                    out[e, x] = total / ((r1[br] - r0[br]) * (c1[bc] - c0[bc]))
+                    x += 1
 
 
 def pooled_cell(env: CoverageEnv, m: int = 8) -> np.ndarray:
