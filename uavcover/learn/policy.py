@@ -242,10 +242,15 @@ class LearnedPlanner:
         """(E, n, 9) logits of a numpy EMAC actor."""
         net = self.policy.net
         all_obs = policy_obs(env, self.policy.teammates, self.policy.features)
-        emb = np.zeros((env.num_envs, env.n, net.embed_dim), np.float32)
+        # only the environments still playing: a batch runs until its longest episode ends
+        rows = np.flatnonzero(~env.done)
+        emb = np.zeros((len(rows), env.n, net.embed_dim), np.float32)
         for k, k_net, agents in self._plan:
-            emb[:, agents] = net.embed_one(k_net, adapt_sensor(all_obs[k], k, k_net))
-        return net.logits(emb, all_obs.get(FEATURES_KEY)).astype(np.float32)
+            emb[:, agents] = net.embed_one(k_net, adapt_sensor(all_obs[k][rows], k, k_net))
+        feats = all_obs.get(FEATURES_KEY)
+        out = np.zeros((env.num_envs, env.n, 9), np.float32)
+        out[rows] = net.logits(emb, None if feats is None else feats[rows])
+        return out
 
     def _logits(self, env: CoverageEnv) -> Any:
         import torch
