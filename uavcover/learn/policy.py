@@ -113,7 +113,10 @@ class LoadedPolicy:
 
         if self.family == "emac":
             self.net = EmacActor(
-                dims, cfg["embed_dim"], cfg["hidden"], far_fields=flags,
+                dims,
+                cfg["embed_dim"],
+                cfg["hidden"],
+                far_fields=flags,
                 action_features=feature_dim,
             )
             self.net.load_state_dict(data["state"]["actor"])
@@ -213,9 +216,7 @@ class LearnedPlanner:
             if not self.shield and not sample:
                 return logits.argmax(-1)
             if self.shield:
-                return shielded_actions(
-                    env, logits, sample, self.gen if sample else None, greedy
-                )
+                return shielded_actions(env, logits, sample, self.gen if sample else None, greedy)
             picks = gumbel_argmax(logits, self.gen)
             return picks if greedy is None else np.where(greedy[:, None], logits.argmax(-1), picks)
         else:
@@ -225,9 +226,7 @@ class LearnedPlanner:
                 logits = self._logits(env)
             logits = torch.where(torch.from_numpy(mask), logits, torch.full_like(logits, NEG_INF))
             if self.shield:
-                return shielded_actions(
-                    env, logits, sample, self.gen if sample else None, greedy
-                )
+                return shielded_actions(env, logits, sample, self.gen if sample else None, greedy)
             if not sample:
                 return logits.argmax(-1).numpy()
         import torch
@@ -266,12 +265,17 @@ class LearnedPlanner:
                 for slot, i in enumerate(agents):
                     out[:, i] = heads[int(i)](obs[:, slot])
             return out
-        emb = torch.zeros((e, n, net.embed_dim))
+        rows = np.flatnonzero(~env.done)  # as `_numpy_logits`: the environments still playing
+        emb = torch.zeros((len(rows), n, net.embed_dim))
         for k, k_net, agents in self._plan:
-            obs = adapt_sensor(all_obs[k], k, k_net)
+            obs = adapt_sensor(all_obs[k][rows], k, k_net)
             emb[:, torch.from_numpy(agents)] = net.embed_one(k_net, torch.from_numpy(obs))
         feats = all_obs.get(FEATURES_KEY)
-        return net.logits(emb, None, None if feats is None else torch.from_numpy(feats))
+        out = torch.zeros((e, n, 9))
+        out[torch.from_numpy(rows)] = net.logits(
+            emb, None, None if feats is None else torch.from_numpy(feats[rows])
+        )
+        return out
 
 
 def adapt_sensor(obs: np.ndarray, k: int, k_net: int) -> np.ndarray:
