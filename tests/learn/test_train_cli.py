@@ -87,8 +87,22 @@ def test_bench_train_json_has_its_fields() -> None:
         assert key in report, key
     assert report["agent_steps"] > 0 and report["agent_steps_per_s"] > 0
     assert 0 < report["collect_share"] < 1
-    assert report["collect_s"] + report["update_s"] <= report["wall_s"] + 1e-6
+    # the recipe collects the next batch beside the update: each stage fits in the wall
+    # time, not their sum
+    assert report["settings"]["overlap"] is True
+    assert max(report["collect_s"], report["update_s"]) <= report["wall_s"] + 1e-6
     assert report["settings"]["envs"] == 32 and report["settings"]["algo"] == "emac-ppo"
+
+
+def test_bench_train_set_changes_the_recipe() -> None:
+    args = ["bench", "train", "--episodes", "64", "--envs", "32", "--json"]
+    result = runner.invoke(app, [*args, "--set", "overlap=false", "--set", "epochs=1"])
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.output)
+    assert report["settings"]["overlap"] is False and report["settings"]["epochs"] == 1
+    assert report["collect_s"] + report["update_s"] <= report["wall_s"] + 1e-6
+    bad = runner.invoke(app, [*args, "--set", "epocs=1"])
+    assert bad.exit_code == 2 and "epocs" in bad.output
 
 
 def test_bench_train_refuses_a_bad_budget() -> None:

@@ -74,13 +74,49 @@ def test_feature_policy_learns() -> None:
     assert last["eval_coverage"] > _random_coverage(), result.curve.rows
 
 
-def test_training_is_seeded() -> None:
-    cfg = emac.EmacConfig.ppo(episodes=64, envs=32, seed=3, **TINY)
+@pytest.mark.parametrize("overlap", [False, True])
+def test_training_is_seeded(overlap: bool) -> None:
+    cfg = emac.EmacConfig.ppo(episodes=128, envs=32, seed=3, overlap=overlap, **TINY)
     a, b = emac.train(cfg), emac.train(cfg)
     actor_a, actor_b = a.networks["actor"], b.networks["actor"]
     for pa, pb in zip(actor_a.parameters(), actor_b.parameters(), strict=True):
         assert torch.equal(pa, pb)
     assert a.curve.rows[-1]["eval_coverage"] == b.curve.rows[-1]["eval_coverage"]
+
+
+@pytest.mark.parametrize("overlap", [False, True])
+def test_each_batch_is_played_by_the_parameters_it_should_be(monkeypatch, overlap: bool) -> None:
+    """Without overlap batch b is played by the parameters its own update starts from; with
+    overlap by those of the update before (one update of lag), and the collector never
+    writes into the batch an update is reading."""
+    played: list[list[torch.Tensor]] = []
+    updated: list[list[torch.Tensor]] = []
+    real_make_act, real_update = emac.make_act, emac._update
+
+    def make_act(actor, *args):
+        played.append([p.detach().clone() for p in actor.parameters()])
+        return real_make_act(actor, *args)
+
+    def update(actor, critic, optim, data, batch, *args):
+        updated.append([p.detach().clone() for p in actor.parameters()])
+        before = {k: v.copy() for k, v in batch.obs.items()}
+        out = real_update(actor, critic, optim, data, batch, *args)
+        for k, v in before.items():  # a collector sharing this storage would have changed it
+            assert np.array_equal(v, batch.obs[k])
+        return out
+
+    monkeypatch.setattr(emac, "make_act", make_act)
+    monkeypatch.setattr(emac, "_update", update)
+    cfg = emac.EmacConfig.ppo(episodes=160, envs=32, seed=2, overlap=overlap, **TINY)
+    emac.train(cfg)
+    # make_act is also called for the greedy evaluations (first and last): 5 batches between
+    played = played[1:-1]
+    assert len(played) == len(updated) == 5
+    lag = 1 if overlap else 0
+    for b in range(5):
+        source = updated[max(b - lag, 0)]
+        assert all(torch.equal(p, q) for p, q in zip(played[b], source, strict=True)), b
+    assert not all(torch.equal(p, q) for p, q in zip(updated[0], updated[1], strict=True))
 
 
 def test_a_run_keeps_one_torch_thread_after_the_env_kernels_start() -> None:

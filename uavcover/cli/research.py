@@ -65,17 +65,32 @@ def bench_train(
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed of the timed run.")] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            help="Change a recipe setting as NAME=VALUE, e.g. --set epochs=4 --set "
+            "overlap=false (repeatable; as `uavcover train --set`).",
+        ),
+    ] = None,
 ) -> None:
     """Train the shipped emac-ppo recipe on the default task; print agent-steps per second
     for the whole loop and the split between collecting episodes and updating."""
     from uavcover.learn.bench import bench_train as run
     from uavcover.learn.bench import print_bench_train
+    from uavcover.learn.runner import make_config
 
     if episodes < 1:
         fail("--episodes must be at least 1")
     if envs is not None and envs < 1:
         fail("--envs must be at least 1")
-    report = run(episodes=episodes, seed=seed, **({} if envs is None else {"envs": envs}))
+    changes = _parse_settings(set_ or []) | ({} if envs is None else {"envs": envs})
+    try:
+        make_config("emac-ppo", **changes)  # the same checks as `uavcover train --set`
+    except InputError as err:
+        fail(str(err))
+        return
+    report = run(episodes=episodes, seed=seed, **changes)
     if as_json:
         typer.echo(json.dumps(report))
         return

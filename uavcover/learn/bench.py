@@ -4,7 +4,9 @@ It trains `EmacConfig.ppo()` (what `uavcover train --algo emac-ppo` runs) for a 
 number of episodes with the greedy evaluations off, after a short warm-up run that
 compiles the environment's kernels, and reports agent-steps per second of the whole
 loop and how the wall time splits between collecting episodes (env steps, features,
-acting) and updating (returns, advantages, PPO epochs).
+acting) and updating (returns, advantages, PPO epochs). With `overlap` (the preset) the
+next batch is collected on a second thread while this one updates, so the two busy
+times add up to more than the wall time.
 """
 
 from __future__ import annotations
@@ -49,6 +51,8 @@ def bench_train(episodes: int = 4096, seed: int = 0, **changes: Any) -> dict[str
             "envs": cfg.envs,
             "epochs": cfg.epochs,
             "minibatches": cfg.minibatches,
+            "overlap": cfg.overlap,
+            "bf16": cfg.bf16,
             "seed": seed,
             "torch_threads": cfg.torch_threads,
             "torch": torch.__version__,
@@ -63,8 +67,9 @@ def print_bench_train(report: dict[str, Any]) -> None:
     s = report["settings"]
     print(
         f"bench train: emac-ppo, {report['episodes']} episodes, E = {s['envs']}, "
-        f"{s['epochs']} epochs x {s['minibatches']} mini-batches, seed {s['seed']}, "
-        f"{s['torch_threads']} torch thread(s), torch {s['torch']}"
+        f"{s['epochs']} epochs x {s['minibatches']} mini-batches, "
+        f"overlap {'on' if s['overlap'] else 'off'}, bf16 {'on' if s['bf16'] else 'off'}, "
+        f"seed {s['seed']}, {s['torch_threads']} torch thread(s), torch {s['torch']}"
     )
     print(f"  agent_steps_per_s  {report['agent_steps_per_s']:>12,.0f}  (collect + update)")
     print(
@@ -73,4 +78,7 @@ def print_bench_train(report: dict[str, Any]) -> None:
         f"{report['collect_agent_steps_per_s']:,.0f} agent-steps/s)"
     )
     print(f"  update             {report['update_s']:>10.1f} s")
+    if s["overlap"]:  # the two stages ran side by side: their sum exceeds the wall time
+        both = max(0.0, report["collect_s"] + report["update_s"] - report["wall_s"])
+        print(f"  overlapped         {both:>10.1f} s  (collect ran beside the update)")
     print(f"  agent steps        {report['agent_steps']:>12,}  in {report['wall_s']:.1f} s")

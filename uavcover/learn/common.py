@@ -530,9 +530,12 @@ def start_numba_threads() -> None:
     sets the OpenMP thread count that torch shares to every core, which undid a run's
     one torch thread: small torch ops on two threads beside a busy core ran 10-15 x
     slower. Setting torch's count after this call keeps it."""
-    from numba.np.ufunc import parallel
+    try:  # numba's own start-up call (internal: should it move, runs lose only speed)
+        from numba.np.ufunc import parallel
 
-    parallel._launch_threads()
+        parallel._launch_threads()
+    except (ImportError, AttributeError):
+        pass
 
 
 def start_run(config: RunSettings) -> torch.Generator:

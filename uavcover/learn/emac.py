@@ -21,8 +21,10 @@ bottom as one algorithm (the CleanRL layout), and splitting them would scatter i
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -106,6 +108,12 @@ class EmacConfig(ActorCriticSettings):
     init_from: str = ""
     """a policy checkpoint (.pt) whose actor starts this run (same architecture): to go on
     training a shipped policy. "": fresh weights"""
+    overlap: bool = False
+    """collect the next batch on a second thread while this one updates (the env's
+    kernels and torch release the GIL, so the two stages share the two cores): that
+    batch is played with the parameters from before this update, one update of policy
+    lag, which the PPO ratio against the stored log-probabilities accounts for. False:
+    collect, then update (Algorithm 1)"""
     keep_best: bool = False
     """the returned actor is the one with the best greedy evaluation of the run (the
     curve's seeds, disjoint from training and from held-out evaluation seeds)"""
@@ -140,6 +148,11 @@ class EmacConfig(ActorCriticSettings):
             entropy_coef=0.002,
             envs=256,
             rewards=RewardWeights(step_cost=0.05),
+            # 2 epochs beside the collection: on the default task seeds 0-2 reach 12.74,
+            # 12.77, 12.82 on held-out seeds 5000-5099 (4 epochs in turn: 12.72, 12.73,
+            # 12.73; frontier 13.39) in about half the wall time (docs/learning.md)
+            epochs=2,
+            overlap=True,
         )
         return EmacConfig(**{**base, **changes})
 
@@ -169,14 +182,13 @@ def train(
     """Train EMAC under `config`; `progress` is called after every batch with its stats."""
     gen = start_run(config)
     task = config.task()
-    rollout = Rollout(
-        task,
-        config.envs,
+    rollout_kw: dict[str, Any] = dict(
         with_state=True,
         teammates=config.teammates,
         features=config.action_features,
         pooled=config.pooled_critic,
     )
+    rollout = Rollout(task, config.envs, **rollout_kw)
     env = rollout.env
     groups = rollout.groups
     n, hw = task.agents, task.height * task.width
@@ -218,52 +230,69 @@ def train(
         )
     params = list(actor.parameters()) + list(critic.parameters())
     optim = torch.optim.Adam(params, lr=config.lr, eps=1e-5)  # one optimizer, clipped apart
-    act = make_act(actor, groups, n, gen)
     home_groups = groups  # the run's own task, which the greedy curve evaluates
+    # with overlap the collector plays a snapshot of the actor with its own generator, and
+    # alternates between two rollouts' storage (the update reads the other one)
+    behave = copy.deepcopy(actor) if config.overlap else actor
+    act_gen = torch.Generator().manual_seed(config.seed * 1_000_003 + 17) if config.overlap else gen
+    rollouts = [rollout, Rollout(task, config.envs, **rollout_kw)] if config.overlap else [rollout]
+
+    def collect_batch(it: int) -> tuple[Rollout, Batch, float]:
+        """Batch `it` (with its rollout) and the seconds it took to collect."""
+        tick = time.perf_counter()
+        if mixed:  # this batch's task
+            drawn = draw_task(
+                task_rng, config.rewards, agent_steps=config.envs * 300, collision=config.collision
+            )
+            r = Rollout(drawn.task, drawn.envs, **{**rollout_kw, "map_spec": drawn.spec})
+        else:
+            r = rollouts[it % len(rollouts)]
+        a = make_act(behave, r.groups, r.task.agents, act_gen)
+        b = r.collect(a, seed=config.seed * 1_000_003 + it * 256)
+        return r, b, time.perf_counter() - tick
+
+    pool = ThreadPoolExecutor(1, thread_name_prefix="collect") if config.overlap else None
+    pending: Future | None = None
     norm = RunningNorm()
     curve = Curve()
     episodes = agent_steps = 0
     next_eval = 0
     start = time.perf_counter()
     iteration = 0
-    collect_s = update_s = 0.0  # wall time in collection, and in returns plus update
+    collect_s = update_s = 0.0  # busy time collecting, and in returns plus update
     best: tuple[float, dict[str, torch.Tensor]] | None = None
+
+    def out_of_time() -> bool:
+        limit = config.time_limit_s
+        return limit is not None and time.perf_counter() - start > limit
+
     while episodes < config.episodes:
-        if config.time_limit_s is not None and time.perf_counter() - start > config.time_limit_s:
+        if out_of_time():
             break
         # evaluate (the paper's curve: greedy episodes every eval_every training episodes)
         if episodes >= next_eval:
-            if mixed:
-                act = make_act(actor, home_groups, task.agents, gen)
-            curve.evaluate(act, task, config, episodes)
+            curve.evaluate(make_act(actor, home_groups, task.agents, gen), task, config, episodes)
             best = _keep_if_best(curve, actor, best, config)
             next_eval += config.eval_every
 
         anneal(optim, config, episodes)
 
-        # collect rollout: one batch of E episodes played to the end
-        tick = time.perf_counter()
-        if mixed:  # this batch's task
-            drawn = draw_task(
-                task_rng, config.rewards, agent_steps=config.envs * 300, collision=config.collision
-            )
-            rollout = Rollout(
-                drawn.task,
-                drawn.envs,
-                with_state=True,
-                teammates=config.teammates,
-                features=True,
-                pooled=True,
-                map_spec=drawn.spec,
-            )
-            groups, n = rollout.groups, drawn.task.agents
-            act = make_act(actor, groups, n, gen)
-        batch = rollout.collect(act, seed=config.seed * 1_000_003 + iteration * 256)
+        # collect rollout: one batch of E episodes played to the end (or take the one the
+        # collector played during the last update)
+        if pending is None:
+            rollout, batch, took = collect_batch(iteration)
+        else:
+            rollout, batch, took = pending.result()
+            pending = None
         tock = time.perf_counter()
-        collect_s += tock - tick
+        collect_s += took
+        groups, n = rollout.groups, rollout.task.agents
         iteration += 1
         episodes += rollout.env.num_envs
         agent_steps += batch.agent_steps
+        if pool is not None and episodes < config.episodes and not out_of_time():
+            behave.load_state_dict(actor.state_dict())  # the parameters before this update
+            pending = pool.submit(collect_batch, iteration)
 
         # compute returns and advantages
         torch.set_num_threads(config.update_threads)
@@ -285,9 +314,7 @@ def train(
             left = max(0.0, 1.0 - episodes / max(config.imitation_episodes, 1))
             floor = config.imitation_floor
             imitate = floor + (config.imitation_coef - floor) * left
-        stats = _update(
-            actor, critic, optim, data, batch, adv, returns, norm, gen, config, imitate
-        )
+        stats = _update(actor, critic, optim, data, batch, adv, returns, norm, gen, config, imitate)
         update_s += time.perf_counter() - tock
         torch.set_num_threads(config.torch_threads)
 
@@ -303,9 +330,11 @@ def train(
         )
         if progress is not None:
             progress(stats)
-    if mixed:
-        act = make_act(actor, home_groups, task.agents, gen)
-    curve.evaluate(act, task, config, episodes)
+    if pending is not None:  # the time limit fell while a batch was being played: unused
+        pending.result()
+    if pool is not None:
+        pool.shutdown()
+    curve.evaluate(make_act(actor, home_groups, task.agents, gen), task, config, episodes)
     best = _keep_if_best(curve, actor, best, config)
     if best is not None:
         actor.load_state_dict(best[1])
