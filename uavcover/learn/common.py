@@ -289,14 +289,13 @@ class Rollout:
             with torch.no_grad():
                 obs_t = {k: torch.from_numpy(v[rows]) for k, v in obs.items()}
                 a, logp, _ = act(obs_t, torch.from_numpy(mask[rows]), False)
-            a_np = np.zeros(self.actions.shape[1:], np.int64)
-            a_np[rows] = a.numpy()
-            self.actions[t] = a_np
+            self.actions[t] = 0  # finished environments stay (the env ignores them)
+            self.actions[t][rows] = a.numpy()
             self.logp[t] = 0.0
             self.logp[t][rows] = logp.numpy()
             self.valid[t] = live
             was_done = env.done.copy()
-            out = env.step(a_np)
+            out = env.step(self.actions[t])
             self.rewards[t] = out.rewards
             self.episode_done[t] = env.done & ~was_done
             steps += 1
