@@ -56,6 +56,7 @@ and the BFS and assignment helpers only make sense together.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -178,24 +179,49 @@ def _gain_weights(mask, h, w, bonus, integral, count, weights):
 
 
 @njit(cache=True, nogil=True)
-def _best_by_move(cand, gain, dist, first, k, keep, util):
-    """util[a] = max G(t) / (k^2 (V(t) + 1)) over cells t with cand & keep that action a
-    starts a shortest path to (a = 0: the agent's own cell)."""
-    h, w = cand.shape
-    util[:] = 0.0
+def _integral(values, h, w, integral):
+    """integral (H + 1, W + 1): integral[r, c] = sum of values (H, W) over [0, r) x [0, c)
+    (row and column 0 stay 0)."""
     for r in range(h):
+        run = 0
         for c in range(w):
-            if not cand[r, c] or not keep[r, c] or dist[r, c] >= _UNREACHED or gain[r, c] <= 0:
-                continue
-            ratio = gain[r, c] / (k * k * (dist[r, c] + 1.0))
-            if dist[r, c] == 0:
-                if ratio > util[0]:
-                    util[0] = ratio
-                continue
-            bits = first[r, c]
-            for a in range(1, 9):
-                if bits & (1 << a) and ratio > util[a]:
-                    util[a] = ratio
+            run += values[r, c]
+            integral[r + 1, c + 1] = integral[r, c + 1] + run
+
+
+@njit(cache=True, nogil=True)
+def _box_at(integral, h, w, q, r, c):
+    """The sum in the (2q+1)^2 window at (r, c), clipped to the grid, from `_integral`."""
+    r0 = max(r - q, 0)
+    r1 = min(r + q + 1, h)
+    c0 = max(c - q, 0)
+    c1 = min(c + q + 1, w)
+    return integral[r1, c1] - integral[r0, c1] - integral[r1, c0] + integral[r0, c0]
+
+
+@njit(cache=True, nogil=True)
+def _best_by_move(cells, count, w, gain, dist, first, k, owner, who, util):
+    """util[a] = max G(t) / (k^2 (V(t) + 1)) over the cells t of the list (flat indices,
+    the first `count` of cells) that action a starts a shortest path to (a = 0: the
+    agent's own cell); who >= 0 keeps only the cells whose owner (H, W) is who."""
+    util[:] = 0.0
+    for x in range(count):
+        cell = cells[x]
+        r = cell // w
+        c = cell - r * w
+        if who >= 0 and owner[r, c] != who:
+            continue
+        if dist[r, c] >= _UNREACHED or gain[r, c] <= 0:
+            continue
+        ratio = gain[r, c] / (k * k * (dist[r, c] + 1.0))
+        if dist[r, c] == 0:
+            if ratio > util[0]:
+                util[0] = ratio
+            continue
+        bits = first[r, c]
+        for a in range(1, 9):
+            if bits & (1 << a) and ratio > util[a]:
+                util[a] = ratio
 
 
 @njit(cache=True, nogil=True, parallel=True)
@@ -218,6 +244,7 @@ def _fill(
     p_half,
     weight,
     bonus,
+    chunks,
     out,
 ):
     """The features of every live agent of every environment (see the module docstring).
@@ -229,12 +256,15 @@ def _fill(
     so the map, the BFS and the assignment are computed once per environment; gusts
     (9, 2) the wind neighbours of each move, p_half half the wind probability and weight
     the price of a gust collision (steps per unit probability); bonus (E,) the
-    assignment's extra count of an isolated cell (`env.isolation`); out (E, n, 9, F)
-    float32, zeroed by the caller.
+    assignment's extra count of an isolated cell (`env.isolation`); chunks: how many
+    slices the environments are split into (one per thread); out (E, n, 9, F) float32,
+    zeroed by the caller.
     """
     e_len, n, h, w = known.shape
     cap = 4 * (h + w)
-    for e in prange(e_len):
+    # scratch arrays once per chunk of environments, not per environment: their
+    # allocation was a tenth of the time of a small grid
+    for chunk in prange(chunks):
         trav = np.empty((h, w), np.bool_)
         kn = np.empty((h, w), np.bool_)
         unseen = np.empty((h, w), np.bool_)
@@ -243,13 +273,11 @@ def _fill(
         gain2 = np.empty((h, w), np.int32)
         src = np.empty((h, w), np.bool_)
         cand = np.empty((h, w), np.bool_)
-        keep = np.empty((h, w), np.bool_)
         claimed = np.empty((h, w), np.bool_)
         taken = np.empty((h, w), np.bool_)
         d_all = np.empty((h, w), np.int32)
         d_ag = np.empty((n, h, w), np.int32)
         g_base = np.empty((n, h, w), np.int32)
-        g_claim = np.empty((n, h, w), np.int32)
         first = np.empty((n, h, w), np.int32)
         owner = np.empty((h, w), np.int32)
         util_own = np.empty(9, np.float64)
@@ -263,110 +291,125 @@ def _fill(
         team = np.empty((n, 2), np.int64)
         target = np.empty((n, 2), np.int64)
         todo = np.empty(n, np.bool_)
-        views = 1 if shared else n
-        for v in range(views):
-            viewer = 0 if shared else v
-            any_live = False
-            for j in range(n):
-                if live[e, j] and (shared or j == v):
-                    any_live = True
-            if not any_live:
-                continue
-            for j in range(n):
-                if view_live[e, viewer, j]:
-                    team[j, 0] = view_pos[e, viewer, j, 0]
-                    team[j, 1] = view_pos[e, viewer, j, 1]
-                else:
-                    team[j, 0] = -1
-                    team[j, 1] = -1
-            # the viewer's map: unknown cells are assumed free
-            for r in range(h):
-                for c in range(w):
-                    kn[r, c] = known[e, viewer, r, c] or not needed[e, r, c]
-                    unseen[r, c] = not kn[r, c]
-                    trav[r, c] = not (blocked[e, r, c] and (kn[r, c] or not area[e, r, c]))
-            for j in range(n):  # obstacles next to an active agent are known (its mask)
-                if team[j, 0] < 0:
-                    continue
-                for dr in range(-1, 2):
-                    for dc in range(-1, 2):
-                        rr = team[j, 0] + dr
-                        cc = team[j, 1] + dc
-                        if 0 <= rr < h and 0 <= cc < w and blocked[e, rr, cc]:
-                            trav[rr, cc] = False
-            total = 0
-            for r in range(h):
-                for c in range(w):
-                    if unseen[r, c]:
-                        total += 1
-            # every agent's distances and optimal first moves; Voronoi owner of each cell
-            for r in range(h):
-                for c in range(w):
-                    owner[r, c] = -1
-            for j in range(n):
-                if team[j, 0] < 0:
-                    continue
-                _first_moves(trav, team[j, 0], team[j, 1], act_of, d_ag[j], first[j], queue)
-                for r in range(h):
-                    for c in range(w):
-                        if d_ag[j, r, c] < _UNREACHED and (
-                            owner[r, c] < 0 or d_ag[j, r, c] < d_ag[owner[r, c], r, c]
-                        ):
-                            owner[r, c] = j
-            # frontier's coordinated assignment (gain per step, greedy over the team, a
-            # chosen target claims its footprint grown by one cell), on this view
-            for j in range(n):
-                target[j, 0] = team[j, 0]
-                target[j, 1] = team[j, 1]
-                todo[j] = team[j, 0] >= 0
-            claimed[:, :] = False
-            taken[:, :] = False
-            # per agent the gain of its sensor size, before and after this round's claims
-            # (agents of one size share them: computed once per size)
-            for j in range(n):
-                same = -1
-                for j2 in range(j):
-                    if ks[j2] == ks[j]:
-                        same = j2
-                        break
-                if same >= 0:
-                    g_base[j] = g_base[same]
-                else:
-                    if j == 0:  # the isolated cells count more (`env.isolation`)
-                        _gain_weights(unseen, h, w, bonus[e], integral, count, weights)
-                    _box_gains(weights, h, w, ks[j] // 2, integral, g_base[j])
-            for _round in range(n):
-                for r in range(h):
-                    for c in range(w):
-                        src[r, c] = unseen[r, c] and not claimed[r, c]
-                _gain_weights(src, h, w, bonus[e], integral, count, weights)
-                done_k = np.zeros(n, np.bool_)
+        kfirst = np.empty(n, np.int64)
+        cands = np.empty((n, h * w), np.int64)
+        ncand = np.empty(n, np.int64)
+        front = np.empty(h * w, np.int64)
+        n_front = 0
+        for e in range(chunk * e_len // chunks, (chunk + 1) * e_len // chunks):
+            views = 1 if shared else n
+            for v in range(views):
+                viewer = 0 if shared else v
+                any_live = False
                 for j in range(n):
-                    if not todo[j] or done_k[j]:
+                    if live[e, j] and (shared or j == v):
+                        any_live = True
+                if not any_live:
+                    continue
+                for j in range(n):
+                    if view_live[e, viewer, j]:
+                        team[j, 0] = view_pos[e, viewer, j, 0]
+                        team[j, 1] = view_pos[e, viewer, j, 1]
+                    else:
+                        team[j, 0] = -1
+                        team[j, 1] = -1
+                # the viewer's map: unknown cells are assumed free
+                for r in range(h):
+                    for c in range(w):
+                        kn[r, c] = known[e, viewer, r, c] or not needed[e, r, c]
+                        unseen[r, c] = not kn[r, c]
+                        trav[r, c] = not (blocked[e, r, c] and (kn[r, c] or not area[e, r, c]))
+                for j in range(n):  # obstacles next to an active agent are known (its mask)
+                    if team[j, 0] < 0:
                         continue
-                    _box_gains(weights, h, w, ks[j] // 2, integral, g_claim[j])
-                    for j2 in range(j + 1, n):
-                        if ks[j2] == ks[j]:
-                            g_claim[j2] = g_claim[j]
-                            done_k[j2] = True
-                best_s = -np.inf
-                best_j = -1
-                best_r = 0
-                best_c = 0
+                    for dr in range(-1, 2):
+                        for dc in range(-1, 2):
+                            rr = team[j, 0] + dr
+                            cc = team[j, 1] + dc
+                            if 0 <= rr < h and 0 <= cc < w and blocked[e, rr, cc]:
+                                trav[rr, cc] = False
+                total = 0
+                for r in range(h):
+                    for c in range(w):
+                        if unseen[r, c]:
+                            total += 1
+                # every agent's distances and optimal first moves; Voronoi owner of each cell
+                for r in range(h):
+                    for c in range(w):
+                        owner[r, c] = -1
                 for j in range(n):
+                    if team[j, 0] < 0:
+                        continue
+                    _first_moves(trav, team[j, 0], team[j, 1], act_of, d_ag[j], first[j], queue)
+                    for r in range(h):
+                        for c in range(w):
+                            if d_ag[j, r, c] < _UNREACHED and (
+                                owner[r, c] < 0 or d_ag[j, r, c] < d_ag[owner[r, c], r, c]
+                            ):
+                                owner[r, c] = j
+                # frontier's coordinated assignment (gain per step, greedy over the team, a
+                # chosen target claims its footprint grown by one cell), on this view
+                for j in range(n):
+                    target[j, 0] = team[j, 0]
+                    target[j, 1] = team[j, 1]
+                    todo[j] = team[j, 0] >= 0
+                claimed[:, :] = False
+                taken[:, :] = False
+                # per agent the gain of its sensor size, before and after this round's claims
+                # (agents of one size share them: computed once per size, kept at the
+                # index of the size's first agent, kfirst)
+                for j in range(n):
+                    kfirst[j] = j
+                    for j2 in range(j):
+                        if ks[j2] == ks[j]:
+                            kfirst[j] = j2
+                            break
+                    if kfirst[j] == j:
+                        if j == 0:  # the isolated cells count more (`env.isolation`)
+                            _gain_weights(unseen, h, w, bonus[e], integral, count, weights)
+                        _box_gains(weights, h, w, ks[j] // 2, integral, g_base[j])
+                # each agent's candidate targets, in row-major order: the scan of every
+                # round goes over them only
+                for j in range(n):
+                    ncand[j] = 0
                     if not todo[j]:
                         continue
-                    gj = g_base[j]
-                    g2 = g_claim[j]
+                    gj = g_base[kfirst[j]]
                     dj = d_ag[j]
                     for r in range(h):
                         for c in range(w):
-                            if taken[r, c] or not trav[r, c] or dj[r, c] >= _UNREACHED:
+                            if trav[r, c] and dj[r, c] < _UNREACHED and gj[r, c] > 0 and kn[r, c]:
+                                cands[j, ncand[j]] = r * w + c
+                                ncand[j] += 1
+                for _round in range(n):
+                    # before the first choice nothing is claimed: the gains are g_base;
+                    # after it, the gains of the unclaimed cells, by window sums at the
+                    # candidates only
+                    if _round > 0:
+                        for r in range(h):
+                            for c in range(w):
+                                src[r, c] = unseen[r, c] and not claimed[r, c]
+                        _gain_weights(src, h, w, bonus[e], integral, count, weights)
+                        _integral(weights, h, w, integral)
+                    best_s = -np.inf
+                    best_j = -1
+                    best_r = 0
+                    best_c = 0
+                    for j in range(n):
+                        if not todo[j]:
+                            continue
+                        gj = g_base[kfirst[j]]
+                        dj = d_ag[j]
+                        qj = ks[j] // 2
+                        for x in range(ncand[j]):
+                            cell = cands[j, x]
+                            r = cell // w
+                            c = cell - r * w
+                            if taken[r, c]:
                                 continue
-                            if gj[r, c] <= 0 or not kn[r, c]:
-                                continue
-                            if g2[r, c] > 0:
-                                sc = g2[r, c] / (dj[r, c] + 1.0)
+                            g2 = _box_at(integral, h, w, qj, r, c) if _round > 0 else gj[r, c]
+                            if g2 > 0:
+                                sc = g2 / (dj[r, c] + 1.0)
                             else:
                                 sc = -1e6 + gj[r, c] - dj[r, c]
                             if sc > best_s:
@@ -374,125 +417,133 @@ def _fill(
                                 best_j = j
                                 best_r = r
                                 best_c = c
-                if best_j < 0:
-                    break
-                target[best_j, 0] = best_r
-                target[best_j, 1] = best_c
-                todo[best_j] = False
-                taken[best_r, best_c] = True
-                reach = ks[best_j] // 2 + 1
-                for r in range(max(best_r - reach, 0), min(best_r + reach + 1, h)):
-                    for c in range(max(best_c - reach, 0), min(best_c + reach + 1, w)):
-                        claimed[r, c] = True
-            last_k = -1
-            for i in range(n):
-                if not live[e, i] or not (shared or i == v):
-                    continue
-                k = ks[i]
-                q = k // 2
-                if k != last_k:  # gains and the nearest-frontier field depend on k only
-                    last_k = k
-                    _box_gains(unseen, h, w, q, integral, gain)
-                    any_known = False
-                    for r in range(h):
-                        for c in range(w):
-                            cand[r, c] = trav[r, c] and gain[r, c] > 0 and owner[r, c] >= 0
-                            if cand[r, c] and kn[r, c]:
-                                any_known = True
-                    if any_known:  # frontier cells are known ones, unless none sees anything
+                    if best_j < 0:
+                        break
+                    target[best_j, 0] = best_r
+                    target[best_j, 1] = best_c
+                    todo[best_j] = False
+                    taken[best_r, best_c] = True
+                    reach = ks[best_j] // 2 + 1
+                    for r in range(max(best_r - reach, 0), min(best_r + reach + 1, h)):
+                        for c in range(max(best_c - reach, 0), min(best_c + reach + 1, w)):
+                            claimed[r, c] = True
+                last_k = -1
+                for i in range(n):
+                    if not live[e, i] or not (shared or i == v):
+                        continue
+                    k = ks[i]
+                    q = k // 2
+                    if k != last_k:  # gains and the nearest-frontier field depend on k only
+                        last_k = k
+                        _box_gains(unseen, h, w, q, integral, gain)
+                        any_known = False
                         for r in range(h):
                             for c in range(w):
-                                if not kn[r, c]:
+                                cand[r, c] = trav[r, c] and gain[r, c] > 0 and owner[r, c] >= 0
+                                if cand[r, c] and kn[r, c]:
+                                    any_known = True
+                        n_front = 0
+                        for r in range(h):
+                            for c in range(w):
+                                # frontier cells are known ones, unless none sees anything
+                                if any_known and not kn[r, c]:
                                     cand[r, c] = False
-                    bfs_plane(trav, cand, d_all, queue)
-                for r in range(h):
-                    for c in range(w):
-                        src[r, c] = cand[r, c] and owner[r, c] == i
-                        keep[r, c] = True
-                _best_by_move(cand, gain, d_ag[i], first[i], k, src, util_own)
-                # the others' claims: unseen cells outside the footprints (grown by one)
-                # of the targets the assignment gave my teammates
-                for r in range(h):
-                    for c in range(w):
-                        claimed[r, c] = False
-                for j in range(n):
-                    if j == i or team[j, 0] < 0:
-                        continue
-                    reach = ks[j] // 2 + 1
-                    tr = target[j, 0]
-                    tc = target[j, 1]
-                    for r in range(max(tr - reach, 0), min(tr + reach + 1, h)):
-                        for c in range(max(tc - reach, 0), min(tc + reach + 1, w)):
-                            claimed[r, c] = True
-                for r in range(h):
-                    for c in range(w):
-                        src[r, c] = unseen[r, c] and not claimed[r, c]
-                _box_gains(src, h, w, q, integral, gain2)
-                _best_by_move(cand, gain2, d_ag[i], first[i], k, keep, util_claim)
-                pr = pos[e, i, 0]
-                pc = pos[e, i, 1]
-                base_all = min(d_all[pr, pc], cap)
-                top_own = 0.0
-                top_claim = 0.0
-                for a in range(9):
-                    if mask[e, i, a]:
-                        top_own = max(top_own, util_own[a])
-                        top_claim = max(top_claim, util_claim[a])
-                tr = target[i, 0]
-                tc = target[i, 1]
-                to_target = first[i, tr, tc]
-                if p_half > 0 and not (tr == pr and tc == pc):
-                    # under wind, frontier heads for its target by the wind-priced way
-                    # (`steer`: cost-to-go plus the gust risk of the move itself), which
-                    # may be longer than the shortest one
-                    risk_near(trav, tr, tc, pr, pc, rdist, settled, deltas, gusts, p_half, weight)
-                    for a in range(1, 9):
-                        move_cost[a] = np.inf
+                                if cand[r, c]:
+                                    front[n_front] = r * w + c
+                                    n_front += 1
+                        bfs_plane(trav, cand, d_all, queue)
+                    _best_by_move(front, n_front, w, gain, d_ag[i], first[i], k, owner, i, util_own)
+                    # the others' claims: unseen cells outside the footprints (grown by one)
+                    # of the targets the assignment gave my teammates
+                    for r in range(h):
+                        for c in range(w):
+                            claimed[r, c] = False
+                    for j in range(n):
+                        if j == i or team[j, 0] < 0:
+                            continue
+                        reach = ks[j] // 2 + 1
+                        tr = target[j, 0]
+                        tc = target[j, 1]
+                        for r in range(max(tr - reach, 0), min(tr + reach + 1, h)):
+                            for c in range(max(tc - reach, 0), min(tc + reach + 1, w)):
+                                claimed[r, c] = True
+                    for r in range(h):
+                        for c in range(w):
+                            src[r, c] = unseen[r, c] and not claimed[r, c]
+                    _integral(src, h, w, integral)
+                    for x in range(n_front):  # the unclaimed gains, at the frontier cells
+                        r = front[x] // w
+                        c = front[x] - r * w
+                        gain2[r, c] = _box_at(integral, h, w, q, r, c)
+                    _best_by_move(
+                        front, n_front, w, gain2, d_ag[i], first[i], k, owner, -1, util_claim
+                    )
+                    pr = pos[e, i, 0]
+                    pc = pos[e, i, 1]
+                    base_all = min(d_all[pr, pc], cap)
+                    top_own = 0.0
+                    top_claim = 0.0
+                    for a in range(9):
+                        if mask[e, i, a]:
+                            top_own = max(top_own, util_own[a])
+                            top_claim = max(top_claim, util_claim[a])
+                    tr = target[i, 0]
+                    tc = target[i, 1]
+                    to_target = first[i, tr, tc]
+                    if p_half > 0 and not (tr == pr and tc == pc):
+                        # under wind, frontier heads for its target by the wind-priced way
+                        # (`steer`: cost-to-go plus the gust risk of the move itself), which
+                        # may be longer than the shortest one
+                        risk_near(
+                            trav, tr, tc, pr, pc, rdist, settled, deltas, gusts, p_half, weight
+                        )
+                        for a in range(1, 9):
+                            move_cost[a] = np.inf
+                            r = pr + deltas[a, 0]
+                            c = pc + deltas[a, 1]
+                            if mask[e, i, a] and 0 <= r < h and 0 <= c < w:
+                                bad = 0.0
+                                for g in range(2):
+                                    if not mask[e, i, gusts[a, g]]:
+                                        bad += 1.0
+                                move_cost[a] = rdist[r, c] + weight * p_half * bad
+                        best = move_cost[1:].min()
+                        if best < np.inf:
+                            to_target = 0
+                            for a in range(1, 9):
+                                if move_cost[a] <= best + 1e-9:
+                                    to_target |= 1 << a
+                    for a in range(9):
+                        if not mask[e, i, a]:
+                            continue
                         r = pr + deltas[a, 0]
                         c = pc + deltas[a, 1]
-                        if mask[e, i, a] and 0 <= r < h and 0 <= c < w:
-                            bad = 0.0
-                            for g in range(2):
-                                if not mask[e, i, gusts[a, g]]:
-                                    bad += 1.0
-                            move_cost[a] = rdist[r, c] + weight * p_half * bad
-                    best = move_cost[1:].min()
-                    if best < np.inf:
-                        to_target = 0
-                        for a in range(1, 9):
-                            if move_cost[a] <= best + 1e-9:
-                                to_target |= 1 << a
-                for a in range(9):
-                    if not mask[e, i, a]:
-                        continue
-                    r = pr + deltas[a, 0]
-                    c = pc + deltas[a, 1]
-                    if r < 0 or r >= h or c < 0 or c >= w:
-                        continue
-                    f = out[e, i, a]
-                    f[0] = gain[r, c] / (k * k)
-                    da = min(d_all[r, c], cap)
-                    f[1] = max(-1.0, min(1.0, da - base_all))
-                    f[2] = util_own[a]
-                    f[3] = util_own[a] / top_own if top_own > 0 else 0.0
-                    if a == 0:
-                        f[4] = 1.0 if (tr == pr and tc == pc) else 0.0
-                    else:
-                        f[4] = 1.0 if to_target & (1 << a) else 0.0
-                    f[5] = util_claim[a]
-                    f[6] = util_claim[a] / top_claim if top_claim > 0 else 0.0
-                    f[7] = np.log1p(da) / 5.0
-                    cheb = 1 << 20
-                    for j in range(n):
-                        if j != i and team[j, 0] >= 0:
-                            dd = max(abs(team[j, 0] - r), abs(team[j, 1] - c))
-                            if dd < cheb:
-                                cheb = dd
-                    f[8] = max(0.0, 1.0 - cheb / k)
-                    f[10] = 1.0 if a == 0 else 0.0
-                    f[11] = total / max(1.0, scalars[e, i, 0])
-                    for s in range(1, 5):
-                        f[11 + s] = scalars[e, i, s]
+                        if r < 0 or r >= h or c < 0 or c >= w:
+                            continue
+                        f = out[e, i, a]
+                        f[0] = gain[r, c] / (k * k)
+                        da = min(d_all[r, c], cap)
+                        f[1] = max(-1.0, min(1.0, da - base_all))
+                        f[2] = util_own[a]
+                        f[3] = util_own[a] / top_own if top_own > 0 else 0.0
+                        if a == 0:
+                            f[4] = 1.0 if (tr == pr and tc == pc) else 0.0
+                        else:
+                            f[4] = 1.0 if to_target & (1 << a) else 0.0
+                        f[5] = util_claim[a]
+                        f[6] = util_claim[a] / top_claim if top_claim > 0 else 0.0
+                        f[7] = np.log1p(da) / 5.0
+                        cheb = 1 << 20
+                        for j in range(n):
+                            if j != i and team[j, 0] >= 0:
+                                dd = max(abs(team[j, 0] - r), abs(team[j, 1] - c))
+                                if dd < cheb:
+                                    cheb = dd
+                        f[8] = max(0.0, 1.0 - cheb / k)
+                        f[10] = 1.0 if a == 0 else 0.0
+                        f[11] = total / max(1.0, scalars[e, i, 0])
+                        for s in range(1, 5):
+                            f[11 + s] = scalars[e, i, s]
 
 
 def action_features(env) -> np.ndarray:
@@ -542,6 +593,7 @@ def action_features(env) -> np.ndarray:
         0.5 * cfg.wind,
         WIND_RISK_WEIGHT,
         ISOLATION_BONUS * bonus_applies(env.sensor_k, area.sum(axis=(1, 2)), cfg.wind),
+        max(1, min(e, numba.get_num_threads())),
         out,
     )
     # wind risk: the share of the move's two gust directions that are invalid moves
