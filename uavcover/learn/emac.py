@@ -148,10 +148,11 @@ class EmacConfig(ActorCriticSettings):
             entropy_coef=0.002,
             envs=256,
             rewards=RewardWeights(step_cost=0.05),
-            # 2 epochs beside the collection: on the default task seeds 0-2 reach 12.74,
-            # 12.77, 12.82 on held-out seeds 5000-5099 (4 epochs in turn: 12.72, 12.73,
-            # 12.73; frontier 13.39) in about half the wall time (docs/learning.md)
-            epochs=2,
+            # one epoch of 8 minibatches beside the collection: on the default task seeds
+            # 0-2 reach 12.69, 12.71, 12.79 on held-out seeds 5000-5099 (2 epochs of 4:
+            # 12.74, 12.77, 12.82; frontier 13.39) in 28 s instead of 39 (docs/learning.md)
+            epochs=1,
+            minibatches=8,
             overlap=True,
         )
         return EmacConfig(**{**base, **changes})
