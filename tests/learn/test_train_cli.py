@@ -71,6 +71,8 @@ def test_train_cli_bad_input_exits_2(tmp_path) -> None:
         ("epochs=1.5", "an integer"),
         ("nope=1", "no setting 'nope'"),
         ("entropy", "NAME=VALUE"),
+        ("eval_every=300", "--eval-every"),
+        ("time_limit_s=60", "--time-limit"),
     ]:
         result = runner.invoke(
             app, ["train", "--algo", "emac-ppo", "--set", bad, "--out", str(tmp_path / "z")]
@@ -96,13 +98,15 @@ def test_bench_train_json_has_its_fields() -> None:
 
 def test_bench_train_set_changes_the_recipe() -> None:
     args = ["bench", "train", "--episodes", "64", "--envs", "32", "--json"]
-    result = runner.invoke(app, [*args, "--set", "overlap=false", "--set", "epochs=1"])
+    result = runner.invoke(app, [*args, "--set", "overlap=false", "--set", "epochs=2"])
     assert result.exit_code == 0, result.output
     report = json.loads(result.output)
-    assert report["settings"]["overlap"] is False and report["settings"]["epochs"] == 1
+    assert report["settings"]["overlap"] is False and report["settings"]["epochs"] == 2
     assert report["collect_s"] + report["update_s"] <= report["wall_s"] + 1e-6
     bad = runner.invoke(app, [*args, "--set", "epocs=1"])
     assert bad.exit_code == 2 and "epocs" in bad.output
+    own = runner.invoke(app, [*args, "--set", "seed=3"])
+    assert own.exit_code == 2 and "--seed" in own.output
 
 
 def test_bench_train_refuses_a_bad_budget() -> None:

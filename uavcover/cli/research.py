@@ -84,7 +84,9 @@ def bench_train(
         fail("--episodes must be at least 1")
     if envs is not None and envs < 1:
         fail("--envs must be at least 1")
-    changes = _parse_settings(set_ or []) | ({} if envs is None else {"envs": envs})
+    changes = _parse_settings(set_ or [])
+    _refuse_own_options(changes, {"episodes": "--episodes", "envs": "--envs", "seed": "--seed"})
+    changes |= {} if envs is None else {"envs": envs}
     try:
         make_config("emac-ppo", **changes)  # the same checks as `uavcover train --set`
     except InputError as err:
@@ -265,6 +267,7 @@ def train_(
 
     ks = parse_sensors(sensors)
     extra = _parse_settings(set_ or [])
+    _refuse_own_options(extra, TRAIN_OPTIONS)
     try:
         config = make_config(
             algo,
@@ -298,6 +301,28 @@ def train_(
         )
     )
     typer.echo(f"checkpoint: {folder / 'policy.pt'}  curve: {folder / 'curve.png'}")
+
+
+#: config fields `uavcover train` sets by an option of their own, and that option
+TRAIN_OPTIONS = {
+    "size": "--size",
+    "agents": "--agents",
+    "sensors": "--sensors",
+    "obstacle_density": "--obstacle-density",
+    "max_steps": "--max-steps",
+    "episodes": "--episodes",
+    "envs": "--envs",
+    "seed": "--seed",
+    "time_limit_s": "--time-limit",
+    "eval_every": "--eval-every",
+}
+
+
+def _refuse_own_options(settings: dict[str, Any], options: dict[str, str]) -> None:
+    """A --set NAME that has its own option is an error naming that option (exit 2)."""
+    for name in settings:
+        if name in options:
+            fail(f"--set {name}: set it with {options[name]} instead")
 
 
 def _parse_settings(items: list[str]) -> dict[str, Any]:
