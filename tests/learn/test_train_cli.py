@@ -72,6 +72,9 @@ def test_train_cli_bad_input_exits_2(tmp_path) -> None:
         ("nope=1", "no setting 'nope'"),
         ("entropy", "NAME=VALUE"),
         ("eval_every=300", "--eval-every"),
+        ("task_mix=mixed", "use none or general"),
+        ("select_on=best", "use task or families"),
+        ("select_on=families", "needs task_mix=general"),
         ("time_limit_s=60", "--time-limit"),
     ]:
         result = runner.invoke(

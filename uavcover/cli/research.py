@@ -299,6 +299,11 @@ def train_(
             if "kept_eval_completion" in summary
             else ""
         )
+        + (
+            f" (families score {summary['kept_families_score']:.3f} of frontier's)"
+            if "kept_families_score" in summary
+            else ""
+        )
     )
     typer.echo(f"checkpoint: {folder / 'policy.pt'}  curve: {folder / 'curve.png'}")
 

@@ -370,12 +370,14 @@ def greedy_evaluation(
     seed: int,
     teammates: bool = False,
     features: bool = False,
+    map_spec: MapSpec | None = None,
 ) -> tuple[float, float]:
     """Mean completion time and coverage of `episodes` greedy episodes under the paper's
     evaluation rule (collisions deactivate), seeds seed..seed+episodes-1, with the
-    conflict shield the learned planner acts with (`shield.py`)."""
+    conflict shield the learned planner acts with (`shield.py`); map_spec: a fixed area
+    (or map) for every episode, as `CoverageEnv` takes it."""
     eval_task = task.with_(collision="deactivate")
-    env = CoverageEnv(eval_task, episodes)
+    env = CoverageEnv(eval_task, episodes, map_spec)
 
     def policy(e: CoverageEnv) -> np.ndarray:
         obs = {k: torch.from_numpy(v) for k, v in policy_obs(e, teammates, features).items()}
@@ -391,6 +393,14 @@ def eval_score(row: dict[str, float], max_steps: int) -> float:
     """How good a curve row is (lower is better): its mean completion time, plus the
     timeout times the share of cells left uncovered (so coverage decides first)."""
     return row["eval_completion"] + (1.0 - row["eval_coverage"]) * max_steps
+
+
+def row_score(row: dict[str, float], max_steps: int) -> float:
+    """What keep_best judges a curve row by (lower is better): its score over the task
+    families where the run selects on them (`learn/selection.py`), else `eval_score`."""
+    if "families_score" in row:
+        return row["families_score"]
+    return eval_score(row, max_steps)
 
 
 @dataclass

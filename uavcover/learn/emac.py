@@ -32,7 +32,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from uavcover.env.config import RewardWeights
+from uavcover.env.config import RewardWeights, TaskConfig
 from uavcover.env.features import FEATURES, NUM_FEATURES
 from uavcover.env.observe import obs_dim
 from uavcover.env.teammates import teammate_dim
@@ -50,8 +50,8 @@ from uavcover.learn.common import (
     anneal,
     clip_each,
     discounted_returns,
-    eval_score,
     gae,
+    row_score,
     start_run,
 )
 from uavcover.learn.inputs import far_field_slices
@@ -62,6 +62,7 @@ from uavcover.learn.networks import (
     choose_actions,
     scatter_groups,
 )
+from uavcover.learn.selection import FamilySelection
 from uavcover.learn.tasks import GENERAL_SENSORS, draw_task
 from uavcover.learn.triplet import sample_triplets, triplet_loss
 
@@ -117,6 +118,10 @@ class EmacConfig(ActorCriticSettings):
     keep_best: bool = False
     """the returned actor is the one with the best greedy evaluation of the run (the
     curve's seeds, disjoint from training and from held-out evaluation seeds)"""
+    select_on: str = "task"
+    """what keep_best judges an evaluation by: "task", the run's own task (the curve);
+    "families", the mean over several task families of the greedy score relative to
+    frontier's (`learn/selection.py`), for a generalist"""
     # triplet loss (Sermanet et al. 2018 defaults where the paper is silent)
     triplet_coef: float = 0.01
     """weight of the triplet loss in the total loss"""
@@ -128,6 +133,18 @@ class EmacConfig(ActorCriticSettings):
     """anchors per update"""
     triplet_candidates: int = 8
     """negatives sampled per anchor for semi-hard mining"""
+
+    def __post_init__(self) -> None:
+        for name, allowed in (
+            ("task_mix", ("none", "general")),
+            ("select_on", ("task", "families")),
+        ):
+            value = getattr(self, name)
+            if value not in allowed:
+                raise ConfigError(name, f"unknown value {value!r}", f"use {' or '.join(allowed)}")
+        if self.select_on == "families" and self.task_mix != "general":
+            # the families' sensor sizes need the embeddings a general mix trains
+            raise ConfigError("select_on", "families needs task_mix=general")
 
     @staticmethod
     def ppo(**changes: Any) -> EmacConfig:
@@ -256,6 +273,9 @@ def train(
     pending: Future | None = None
     norm = RunningNorm()
     curve = Curve()
+    selection = None
+    if config.keep_best and config.select_on == "families":
+        selection = FamilySelection.start(config.eval_episodes)
     episodes = agent_steps = 0
     next_eval = 0
     start = time.perf_counter()
@@ -272,7 +292,7 @@ def train(
             break
         # evaluate (the paper's curve: greedy episodes every eval_every training episodes)
         if episodes >= next_eval:
-            curve.evaluate(make_act(actor, home_groups, task.agents, gen), task, config, episodes)
+            _evaluate(curve, actor, home_groups, task, config, episodes, gen, selection)
             best = _keep_if_best(curve, actor, best, config)
             next_eval += config.eval_every
 
@@ -335,7 +355,7 @@ def train(
         pending.result()
     if pool is not None:
         pool.shutdown()
-    curve.evaluate(make_act(actor, home_groups, task.agents, gen), task, config, episodes)
+    _evaluate(curve, actor, home_groups, task, config, episodes, gen, selection)
     best = _keep_if_best(curve, actor, best, config)
     if best is not None:
         actor.load_state_dict(best[1])
@@ -355,13 +375,31 @@ def imitation_loss(logp_all: torch.Tensor, teacher: torch.Tensor) -> torch.Tenso
     return -picked[has].mean()
 
 
+def _evaluate(
+    curve: Curve,
+    actor: EmacActor,
+    groups: list[tuple[int, np.ndarray]],
+    task: TaskConfig,
+    config: EmacConfig,
+    episodes: int,
+    gen: torch.Generator,
+    selection: FamilySelection | None,
+) -> None:
+    """The curve's greedy evaluation on the run's task, and with a family selection its
+    score over the families, in the same row."""
+    curve.evaluate(make_act(actor, groups, task.agents, gen), task, config, episodes)
+    if selection is not None:
+        scores = selection.score(lambda g, n: make_act(actor, g, n, gen), config.action_features)
+        curve.rows[-1].update(scores)
+
+
 def _keep_if_best(curve: Curve, actor: EmacActor, best, config: EmacConfig):
     """(completion, actor state) of the best evaluation so far, when keep_best; the curve's
     last row is the newest evaluation."""
     if not config.keep_best:
         return None
     row = curve.rows[-1]
-    score = eval_score(row, config.max_steps)
+    score = row_score(row, config.max_steps)
     if best is None or score < best[0]:
         return score, {k: v.detach().clone() for k, v in actor.state_dict().items()}
     return best

@@ -20,9 +20,9 @@ import torch
 from uavcover.learn import emac, iac, iql
 from uavcover.learn.common import (
     config_dict,
-    eval_score,
     plain_data,
     plot_curves,
+    row_score,
     save_checkpoint,
 )
 from uavcover.learn.npactor import export_actor
@@ -125,9 +125,11 @@ def run(algo: str, config: Any, out: Path, show_progress: bool = True) -> dict[s
         "final_eval_coverage": result.curve.rows[-1]["eval_coverage"],
     }
     if getattr(config, "keep_best", False):  # the checkpoint is the best evaluation's actor
-        kept = min(result.curve.rows, key=lambda r: eval_score(r, config.max_steps))
+        kept = min(result.curve.rows, key=lambda r: row_score(r, config.max_steps))
         meta["kept_eval_completion"] = kept["eval_completion"]
         meta["kept_at_episodes"] = kept["episodes"]
+        if "families_score" in kept:
+            meta["kept_families_score"] = round(kept["families_score"], 4)
     save_checkpoint(out / "policy.pt", algo, config_dict(config), task, result.state(), meta)
     if algo.startswith("emac"):  # the actor as arrays: planning with it needs no torch
         header = {"algo": algo, "config": config_dict(config), "task": task.describe()}
