@@ -262,8 +262,8 @@ def _fill(
     """
     e_len, n, h, w = known.shape
     cap = 4 * (h + w)
-    # scratch arrays once per chunk of environments, not per environment: their
-    # allocation was a tenth of the time of a small grid
+    # the scratch arrays are made once per slice of environments (one per thread) and
+    # reused: every array below is written before it is read, for each environment
     for chunk in prange(chunks):
         trav = np.empty((h, w), np.bool_)
         kn = np.empty((h, w), np.bool_)
