@@ -263,7 +263,8 @@ def _fill(
     e_len, n, h, w = known.shape
     cap = 4 * (h + w)
     # the scratch arrays are made once per slice of environments (one per thread) and
-    # reused: every array below is written before it is read, for each environment
+    # reused: for each environment every array below is written before it is read (the
+    # integral image's row and column 0 stay 0)
     for chunk in prange(chunks):
         trav = np.empty((h, w), np.bool_)
         kn = np.empty((h, w), np.bool_)
