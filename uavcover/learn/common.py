@@ -437,13 +437,18 @@ class Curve:
 
 
 def plot_curves(curves: dict[str, list[dict[str, float]]], path: Path, title: str) -> Path:
-    """The paper's training figure: mean greedy completion time over training episodes."""
+    """The paper's training figure: mean greedy completion time over training episodes;
+    beside it, where the rows hold one, the score over the task families that a
+    generalist run selects on (`learn/selection.py`; 1 is frontier's level), the kept
+    row marked."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 3.6), dpi=120)
+    families = any("families_score" in r for rows in curves.values() for r in rows)
+    fig, axes = plt.subplots(1, 2 if families else 1, figsize=(11 if families else 6, 3.6), dpi=120)
+    ax = axes[0] if families else axes
     for name, rows in curves.items():
         if rows:
             ax.plot([r["episodes"] for r in rows], [r["eval_completion"] for r in rows], label=name)
@@ -452,6 +457,30 @@ def plot_curves(curves: dict[str, list[dict[str, float]]], path: Path, title: st
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend()
+    if families:
+        right = axes[1]
+        for name, rows in curves.items():
+            scored = [r for r in rows if "families_score" in r]
+            if not scored:
+                continue
+            right.plot([r["episodes"] for r in scored], [r["families_score"] for r in scored])
+            kept = min(scored, key=lambda r: r["families_score"])
+            right.plot([kept["episodes"]], [kept["families_score"]], "o", label=f"{name}: kept")
+        right.axhline(1.0, color="grey", linestyle="--", label="frontier")
+        # the untrained first row would flatten the rest: the scale starts after it
+        later = [
+            r["families_score"]
+            for rows in curves.values()
+            for r in rows[1:]
+            if "families_score" in r
+        ]
+        if later:
+            right.set_ylim(0.98 * min([*later, 1.0]), 1.02 * max([*later, 1.0]))
+        right.set_xlabel("training episodes")
+        right.set_ylabel("score / frontier's, mean over families")
+        right.set_title("selection families (lower is better)", fontsize=10)
+        right.grid(alpha=0.3)
+        right.legend()
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
