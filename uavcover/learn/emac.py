@@ -142,9 +142,10 @@ class EmacConfig(ActorCriticSettings):
             value = getattr(self, name)
             if value not in allowed:
                 raise ConfigError(name, f"unknown value {value!r}", f"use {' or '.join(allowed)}")
-        if self.select_on == "families" and self.task_mix != "general":
-            # the families' sensor sizes need the embeddings a general mix trains
-            raise ConfigError("select_on", "families needs task_mix=general")
+        if self.select_on == "families" and (self.task_mix != "general" or not self.keep_best):
+            # the families' sensor sizes need the embeddings a general mix trains, and the
+            # selection is what keep_best keeps by
+            raise ConfigError("select_on", "families needs task_mix=general and keep_best=true")
 
     @staticmethod
     def ppo(**changes: Any) -> EmacConfig:
