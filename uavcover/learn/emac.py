@@ -390,7 +390,9 @@ def _evaluate(
     score over the families, in the same row."""
     curve.evaluate(make_act(actor, groups, task.agents, gen), task, config, episodes)
     if selection is not None:
-        scores = selection.score(lambda g, n: make_act(actor, g, n, gen), config.action_features)
+        scores = selection.score(
+            lambda g, n: make_act(actor, g, n, gen), config.action_features, config.teammates
+        )
         curve.rows[-1].update(scores)
 
 

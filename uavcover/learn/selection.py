@@ -58,7 +58,7 @@ class FamilySelection:
             ref.append(eval_score(row, fam.task.max_steps))
         return cls(picked, tuple(ref), episodes)
 
-    def score(self, make: ActFactory, features: bool) -> dict[str, float]:
+    def score(self, make: ActFactory, features: bool, teammates: bool = False) -> dict[str, float]:
         """The greedy policy on every family: `families_score` (mean over the families of
         its score / frontier's; 1 is frontier's level, lower is better) and each family's
         mean completion time (`T <family name>`)."""
@@ -68,7 +68,7 @@ class FamilySelection:
             env = CoverageEnv(fam.task, 1, _spec(fam))
             act = make([(g.k, g.agents) for g in env.groups], fam.task.agents)
             comp, cov = greedy_evaluation(
-                act, fam.task, self.episodes, EVAL_SEED, features=features, map_spec=_spec(fam)
+                act, fam.task, self.episodes, EVAL_SEED, teammates, features, _spec(fam)
             )
             row = {"eval_completion": comp, "eval_coverage": cov}
             ratios.append(eval_score(row, fam.task.max_steps) / max(ref, 1e-9))
