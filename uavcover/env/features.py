@@ -141,21 +141,34 @@ def _first_moves(trav, pr, pc, act_of, dist, first, queue):
 
 
 @njit(cache=True, nogil=True)
-def _box_gains(unseen_map, h, w, q, integral, gain):
-    """gain[r, c] = cells of unseen_map (H, W) bool in the (2q+1)^2 window at (r, c) (or
-    the sum of its weights, for an int map)."""
+def _integral(values, h, w, integral):
+    """integral (H + 1, W + 1): integral[r, c] = sum of values (H, W) over [0, r) x [0, c)
+    (row and column 0 stay 0)."""
     for r in range(h):
         run = 0
         for c in range(w):
-            run += unseen_map[r, c]
+            run += values[r, c]
             integral[r + 1, c + 1] = integral[r, c + 1] + run
+
+
+@njit(cache=True, nogil=True)
+def _box_at(integral, h, w, q, r, c):
+    """The sum in the (2q+1)^2 window at (r, c), clipped to the grid, from `_integral`."""
+    r0 = max(r - q, 0)
+    r1 = min(r + q + 1, h)
+    c0 = max(c - q, 0)
+    c1 = min(c + q + 1, w)
+    return integral[r1, c1] - integral[r0, c1] - integral[r1, c0] + integral[r0, c0]
+
+
+@njit(cache=True, nogil=True)
+def _box_gains(unseen_map, h, w, q, integral, gain):
+    """gain[r, c] = cells of unseen_map (H, W) bool in the (2q+1)^2 window at (r, c) (or
+    the sum of its weights, for an int map)."""
+    _integral(unseen_map, h, w, integral)
     for r in range(h):
-        r0 = max(r - q, 0)
-        r1 = min(r + q + 1, h)
         for c in range(w):
-            c0 = max(c - q, 0)
-            c1 = min(c + q + 1, w)
-            gain[r, c] = integral[r1, c1] - integral[r0, c1] - integral[r1, c0] + integral[r0, c0]
+            gain[r, c] = _box_at(integral, h, w, q, r, c)
 
 
 @njit(cache=True, nogil=True)
@@ -176,27 +189,6 @@ def _gain_weights(mask, h, w, bonus, integral, count, weights):
                 weights[r, c] = 1 + bonus
             else:
                 weights[r, c] = 1
-
-
-@njit(cache=True, nogil=True)
-def _integral(values, h, w, integral):
-    """integral (H + 1, W + 1): integral[r, c] = sum of values (H, W) over [0, r) x [0, c)
-    (row and column 0 stay 0)."""
-    for r in range(h):
-        run = 0
-        for c in range(w):
-            run += values[r, c]
-            integral[r + 1, c + 1] = integral[r, c + 1] + run
-
-
-@njit(cache=True, nogil=True)
-def _box_at(integral, h, w, q, r, c):
-    """The sum in the (2q+1)^2 window at (r, c), clipped to the grid, from `_integral`."""
-    r0 = max(r - q, 0)
-    r1 = min(r + q + 1, h)
-    c0 = max(c - q, 0)
-    c1 = min(c + q + 1, w)
-    return integral[r1, c1] - integral[r0, c1] - integral[r1, c0] + integral[r0, c0]
 
 
 @njit(cache=True, nogil=True)
