@@ -85,7 +85,7 @@ def bench_train(
     if envs is not None and envs < 1:
         fail("--envs must be at least 1")
     changes = _parse_settings(set_ or [])
-    _refuse_own_options(changes, {"episodes": "--episodes", "envs": "--envs", "seed": "--seed"})
+    _refuse_own_options(changes, {k: TRAIN_OPTIONS[k] for k in ("episodes", "envs", "seed")})
     changes |= {} if envs is None else {"envs": envs}
     try:
         make_config("emac-ppo", **changes)  # the same checks as `uavcover train --set`
