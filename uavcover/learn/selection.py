@@ -37,10 +37,11 @@ ActFactory = Callable[[list, int], ActFn]
 
 @dataclass(frozen=True)
 class FamilySelection:
-    """The families, and frontier's score on each (the normalizer), on `episodes` trials
-    from EVAL_SEED."""
+    """The families, each one's sensor groups [(k, agent indices)], and frontier's score
+    on each (the normalizer), on `episodes` trials from EVAL_SEED."""
 
     families: tuple[Family, ...]
+    groups: tuple[list, ...]
     frontier: tuple[float, ...]
     episodes: int
 
@@ -50,13 +51,16 @@ class FamilySelection:
         from uavcover.planners.evaluate import evaluate
 
         picked = tuple(f for f in families() if f.name in SELECTION_FAMILIES)
+        groups = tuple(
+            [(g.k, g.agents) for g in CoverageEnv(f.task, 1, _spec(f)).groups] for f in picked
+        )
         ref = []
         for fam in picked:
             s = evaluate("frontier", fam.task, episodes, EVAL_SEED, None, _spec(fam)).summary
             row = {"eval_completion": s["completion_time_mean"]}
             row["eval_coverage"] = s["coverage_mean"]
             ref.append(eval_score(row, fam.task.max_steps))
-        return cls(picked, tuple(ref), episodes)
+        return cls(picked, groups, tuple(ref), episodes)
 
     def score(self, make: ActFactory, features: bool, teammates: bool = False) -> dict[str, float]:
         """The greedy policy on every family: `families_score` (mean over the families of
@@ -64,9 +68,8 @@ class FamilySelection:
         mean completion time (`T <family name>`)."""
         out: dict[str, float] = {}
         ratios = []
-        for fam, ref in zip(self.families, self.frontier, strict=True):
-            env = CoverageEnv(fam.task, 1, _spec(fam))
-            act = make([(g.k, g.agents) for g in env.groups], fam.task.agents)
+        for fam, groups, ref in zip(self.families, self.groups, self.frontier, strict=True):
+            act = make(groups, fam.task.agents)
             comp, cov = greedy_evaluation(
                 act, fam.task, self.episodes, EVAL_SEED, teammates, features, _spec(fam)
             )
