@@ -8,6 +8,8 @@ IAC and IQL give every agent its own networks on its own observation.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -15,6 +17,37 @@ from torch import nn
 
 from uavcover.env.actions import NUM_ACTIONS
 from uavcover.learn.inputs import NEG_INF
+
+
+class _SigmoidTanh(torch.autograd.Function):
+    """tanh(x) computed as 2 sigmoid(2x) - 1, with tanh's own backward."""
+
+    @staticmethod
+    def forward(ctx: Any, x: torch.Tensor) -> torch.Tensor:
+        y = torch.mul(x, 2.0).sigmoid_().mul_(2.0).sub_(1.0)
+        ctx.save_for_backward(y)
+        return y
+
+    @staticmethod
+    def backward(ctx: Any, grad: torch.Tensor) -> torch.Tensor:
+        (y,) = ctx.saved_tensors
+        return torch.ops.aten.tanh_backward(grad, y)
+
+
+def tanh(x: torch.Tensor) -> torch.Tensor:
+    """tanh, elementwise (within 2e-7 of torch.tanh). Why not torch.tanh: on this CPU
+    build its tanh kernel costs 3-5 ns per float32 against sigmoid's 0.8-1.4, and the
+    hidden layers' tanh over every agent and action was half of the acting time
+    (docs/learning.md, throughput)."""
+    return _SigmoidTanh.apply(x)
+
+
+class Tanh(nn.Module):
+    """`tanh` as a layer (no parameters, so state dicts are those of nn.Tanh's)."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return tanh(x)
+
 
 #: The features' linear path to the logits is scaled so that Adam's steps (about lr per
 #: weight) move a logit by a few units within a few hundred updates.
@@ -31,7 +64,7 @@ def mlp(sizes: list[int], out_gain: float = 1.0) -> nn.Sequential:
         nn.init.zeros_(lin.bias)
         layers.append(lin)
         if not last:
-            layers.append(nn.Tanh())
+            layers.append(Tanh())
     return nn.Sequential(*layers)
 
 
@@ -111,7 +144,7 @@ class EmacActor(nn.Module):
         if self.action_features:
             if features is None:
                 raise ValueError("this actor scores actions from their features; pass them")
-            h = torch.tanh(self.from_embed(emb)[..., None, :] + self.from_features(features))
+            h = tanh(self.from_embed(emb)[..., None, :] + self.from_features(features))
             out = (self.actor(h) + _DIRECT_SCALE * self.direct(features)).squeeze(-1)
         else:
             out = self.actor(emb)
@@ -144,7 +177,7 @@ class Critic(nn.Module):
     ) -> torch.Tensor:
         """Values (B,) for B entries; state (U, S) holds the distinct states, `which` (B,)
         the state of each entry (None: one entry per state), `cell` (B,) the agent's cell."""
-        h = torch.tanh(self.encode(state))
+        h = tanh(self.encode(state))
         if which is not None:
             h = h[which]
         if self.cell is not None:
