@@ -24,6 +24,7 @@ from uavcover.env.config import RewardWeights, TaskConfig
 from uavcover.env.core import CoverageEnv
 from uavcover.env.features import NUM_FEATURES
 from uavcover.env.instances import MapSpec
+from uavcover.env.memory import keep_freed_memory
 from uavcover.env.rollout import run_episodes
 from uavcover.errors import ConfigError
 from uavcover.learn.inputs import (
@@ -578,7 +579,9 @@ def start_numba_threads() -> None:
 
 def start_run(config: RunSettings) -> torch.Generator:
     """Set torch's thread count, seed its global RNG (parameter init) and return the
-    generator a run samples with."""
+    generator a run samples with. Also keeps freed memory for reuse
+    (`env.memory.keep_freed_memory`): each batch allocates the same large arrays again."""
+    keep_freed_memory()
     start_numba_threads()
     torch.set_num_threads(config.torch_threads)
     torch.manual_seed(config.seed)
