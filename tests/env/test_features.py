@@ -98,3 +98,65 @@ def test_wind_priced_search_near_the_agent_is_exact_there() -> None:
         np.testing.assert_allclose(near[block][free[block]], full[block][free[block]])
         checked += int(np.isfinite(full[block]).sum())
     assert checked > 100
+
+
+def _reference_first_moves(trav: np.ndarray, start: tuple[int, int]):
+    """Plain BFS: dist to every cell and, per cell, the set of first moves that start a
+    shortest path there (the env's moves: no corner cutting)."""
+    from collections import deque
+
+    from uavcover.env.actions import DELTAS
+
+    h, w = trav.shape
+    dist = np.full((h, w), -1)
+    dist[start] = 0
+    order, queue = [], deque([start])
+    while queue:
+        r, c = queue.popleft()
+        order.append((r, c))
+        for dr, dc in DELTAS[1:]:
+            rr, cc = r + dr, c + dc
+            if not (0 <= rr < h and 0 <= cc < w) or not trav[rr, cc] or dist[rr, cc] >= 0:
+                continue
+            if dr and dc and not (trav[rr, c] and trav[r, cc]):
+                continue
+            dist[rr, cc] = dist[r, c] + 1
+            queue.append((rr, cc))
+    first = np.zeros((h, w), np.int64)
+    for r, c in order[1:]:  # in BFS order, so every predecessor is done
+        for a, (dr, dc) in enumerate(DELTAS[1:], start=1):
+            pr, pc = r - dr, c - dc  # a predecessor reaching (r, c) by move a
+            if not (0 <= pr < h and 0 <= pc < w) or dist[pr, pc] != dist[r, c] - 1:
+                continue
+            if (pr, pc) != start and not trav[pr, pc]:
+                continue
+            if dr and dc and not (trav[pr + dr, pc] and trav[pr, pc + dc]):
+                continue
+            first[r, c] |= (1 << a) if (pr, pc) == start else first[pr, pc]
+    return dist, first
+
+
+@pytest.mark.parametrize("shape", [(16, 16), (7, 12), (1, 5)])
+def test_first_moves_bfs_matches_a_plain_bfs(shape: tuple[int, int]) -> None:
+    from uavcover.env.features import (
+        _ACT_OF,
+        _UNREACHED,
+        _first_moves_padded,
+        _pad_traversable,
+    )
+
+    h, w = shape
+    rng = np.random.default_rng(3)
+    cells = (h + 2) * (w + 2)
+    tp = np.empty(cells, bool)
+    dist_p, first_p = np.empty(cells, np.int32), np.empty(cells, np.int32)
+    queue = np.empty(h * w + 16, np.int64)
+    dist, first = np.empty((h, w), np.int32), np.empty((h, w), np.int32)
+    for _ in range(20):
+        trav = rng.random((h, w)) > 0.25
+        start = (int(rng.integers(h)), int(rng.integers(w)))  # may be a blocked cell
+        _pad_traversable(trav, tp)
+        _first_moves_padded(tp, h, w, *start, _ACT_OF, dist_p, first_p, queue, dist, first)
+        ref_dist, ref_first = _reference_first_moves(trav, start)
+        np.testing.assert_array_equal(np.where(dist == _UNREACHED, -1, dist), ref_dist)
+        np.testing.assert_array_equal(first, ref_first)

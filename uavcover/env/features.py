@@ -97,47 +97,70 @@ for _a, (_dr, _dc) in enumerate(DELTAS):
 
 
 @njit(cache=True, nogil=True)
-def _first_moves(trav, pr, pc, act_of, dist, first, queue):
-    """BFS from (pr, pc) that also records, per cell, the bit set of first moves (action
-    indices) that start some shortest path to it: bit a of first[c] is set iff moving by
-    action a is optimal for reaching c. dist, first (H, W) filled in place."""
+def _pad_traversable(trav, tp):
+    """tp ((H + 2) * (W + 2),) bool: trav (H, W) inside a border of blocked cells, flat, so
+    that a BFS on it needs no bounds tests."""
     h, w = trav.shape
+    wp = w + 2
+    for c in range(wp):
+        tp[c] = False
+        tp[(h + 1) * wp + c] = False
     for r in range(h):
+        tp[(r + 1) * wp] = False
+        tp[(r + 1) * wp + w + 1] = False
         for c in range(w):
-            dist[r, c] = _UNREACHED
-            first[r, c] = 0
-    dist[pr, pc] = 0
-    queue[0] = pr * w + pc
+            tp[(r + 1) * wp + c + 1] = trav[r, c]
+
+
+@njit(cache=True, nogil=True)
+def _first_moves_padded(tp, h, w, pr, pc, act_of, dist_p, first_p, queue, dist, first):
+    """BFS from (pr, pc) over the padded map tp of `_pad_traversable` that also records,
+    per cell, the bit set of first moves (action indices) that start some shortest path
+    to it: bit a of first[r, c] is set iff moving by action a is optimal for reaching
+    (r, c). The moves are the env's (no corner cutting). On the padded map a neighbour is
+    the cell index plus an offset, with no bounds tests (5.6 against 6.9 us per 16 x 16
+    BFS). dist_p, first_p ((H + 2) * (W + 2),) int32 scratch; dist, first (H, W) filled in
+    place (_UNREACHED, 0 where the BFS does not reach)."""
+    wp = w + 2
+    size = (h + 2) * wp
+    for p in range(size):
+        dist_p[p] = _UNREACHED
+        first_p[p] = 0
+    start = (pr + 1) * wp + pc + 1
+    dist_p[start] = 0
+    queue[0] = start
     head = 0
     tail = 1
     while head < tail:
-        cell = queue[head]
+        p = queue[head]
         head += 1
-        r = cell // w
-        c = cell - r * w
-        nd = dist[r, c] + 1
+        nd = dist_p[p] + 1
+        own = first_p[p]
         for dr in range(-1, 2):
-            rr = r + dr
-            if rr < 0 or rr >= h:
-                continue
             for dc in range(-1, 2):
                 if dr == 0 and dc == 0:
                     continue
-                cc = c + dc
-                if cc < 0 or cc >= w:
+                q = p + dr * wp + dc
+                if not tp[q]:
                     continue
-                if not trav[rr, cc] or dist[rr, cc] < nd:
+                dq = dist_p[q]
+                if dq < nd:
                     continue
-                if dr != 0 and dc != 0 and (not trav[rr, c] or not trav[r, cc]):
+                if dr != 0 and dc != 0 and (not tp[p + dr * wp] or not tp[p + dc]):
                     continue
-                bits = first[r, c] if nd > 1 else (1 << act_of[dr + 1, dc + 1])
-                if dist[rr, cc] == nd:
-                    first[rr, cc] |= bits
+                bits = own if nd > 1 else (1 << act_of[dr + 1, dc + 1])
+                if dq == nd:
+                    first_p[q] |= bits
                     continue
-                dist[rr, cc] = nd
-                first[rr, cc] = bits
-                queue[tail] = rr * w + cc
+                dist_p[q] = nd
+                first_p[q] = bits
+                queue[tail] = q
                 tail += 1
+    for r in range(h):
+        base = (r + 1) * wp + 1
+        for c in range(w):
+            dist[r, c] = dist_p[base + c]
+            first[r, c] = first_p[base + c]
 
 
 @njit(cache=True, nogil=True)
@@ -276,6 +299,9 @@ def _fill(
         util_own = np.empty(9, np.float64)
         util_claim = np.empty(9, np.float64)
         queue = np.empty(h * w + 16, np.int64)
+        tp = np.empty((h + 2) * (w + 2), np.bool_)
+        dist_p = np.empty((h + 2) * (w + 2), np.int32)
+        first_p = np.empty((h + 2) * (w + 2), np.int32)
         count = np.empty((h, w), np.int32)
         weights = np.empty((h, w), np.int32)
         rdist = np.empty((h, w), np.float64)
@@ -330,10 +356,14 @@ def _fill(
                 for r in range(h):
                     for c in range(w):
                         owner[r, c] = -1
+                _pad_traversable(trav, tp)
                 for j in range(n):
                     if team[j, 0] < 0:
                         continue
-                    _first_moves(trav, team[j, 0], team[j, 1], act_of, d_ag[j], first[j], queue)
+                    _first_moves_padded(
+                        tp, h, w, team[j, 0], team[j, 1], act_of, dist_p, first_p, queue,
+                        d_ag[j], first[j],
+                    )
                     for r in range(h):
                         for c in range(w):
                             if d_ag[j, r, c] < _UNREACHED and (
