@@ -35,7 +35,7 @@ from uavcover.learn.inputs import (
     pooled_cell,
     pooled_state,
 )
-from uavcover.learn.shield import shielded_actions
+from uavcover.learn.shield import GUST_PENALTY, shielded_actions
 
 CHECKPOINT_FORMAT = "uavcover.policy.v1"
 #: First seed of the greedy evaluations during training (training seeds stay far below).
@@ -384,7 +384,7 @@ def greedy_evaluation(
         obs = {k: torch.from_numpy(v) for k, v in policy_obs(e, teammates, features).items()}
         with torch.no_grad():
             _, _, scores = act(obs, torch.from_numpy(moves_first(e.action_mask())), True)
-        return shielded_actions(e, scores)
+        return shielded_actions(e, scores, gust_penalty=GUST_PENALTY)
 
     ep = run_episodes(env, policy, seeds=seed)
     return float(ep.completion_time.mean()), float(ep.coverage.mean())

@@ -32,7 +32,7 @@ from uavcover.learn.inputs import (
     policy_obs,
 )
 from uavcover.learn.npactor import NumpyEmacActor, load_npz
-from uavcover.learn.shield import gumbel_argmax, shielded_actions
+from uavcover.learn.shield import GUST_PENALTY, gumbel_argmax, shielded_actions
 from uavcover.learn.tasks import GENERAL_SENSORS
 
 BUILTIN_PREFIX = "builtin:"
@@ -144,8 +144,10 @@ class LearnedPlanner:
         name: str = "emac",
         shield: bool = True,
         greedy_first: bool = False,
+        gust_penalty: float = GUST_PENALTY,
     ) -> None:
         self.name = name
+        self.gust_penalty = float(gust_penalty)
         self.policy = LoadedPolicy(policy)
         self.sample = sample
         self.shield = shield
@@ -216,7 +218,9 @@ class LearnedPlanner:
             if not self.shield and not sample:
                 return logits.argmax(-1)
             if self.shield:
-                return shielded_actions(env, logits, sample, self.gen if sample else None, greedy)
+                return shielded_actions(
+                    env, logits, sample, self.gen if sample else None, greedy, self.gust_penalty
+                )
             picks = gumbel_argmax(logits, self.gen)
             return picks if greedy is None else np.where(greedy[:, None], logits.argmax(-1), picks)
         else:
@@ -226,7 +230,9 @@ class LearnedPlanner:
                 logits = self._logits(env)
             logits = torch.where(torch.from_numpy(mask), logits, torch.full_like(logits, NEG_INF))
             if self.shield:
-                return shielded_actions(env, logits, sample, self.gen if sample else None, greedy)
+                return shielded_actions(
+                    env, logits, sample, self.gen if sample else None, greedy, self.gust_penalty
+                )
             if not sample:
                 return logits.argmax(-1).numpy()
         import torch
