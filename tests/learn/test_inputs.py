@@ -39,3 +39,5 @@ def test_pooled_state_is_the_mean_of_each_bin(size: tuple[int, int]) -> None:
     np.testing.assert_allclose(got[:, :192], want, rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose(got[:, -2], env.remaining / np.maximum(env.needed_total, 1))
     np.testing.assert_allclose(got[:, -1], env.active.sum(axis=1) / env.n)
+    rows = np.array([3, 0])  # only some environments, in the order asked
+    np.testing.assert_array_equal(pooled_state(env, rows=rows), got[rows])

@@ -276,17 +276,19 @@ class Rollout:
             for k, arr in obs.items():
                 self.obs[k][t] = arr
             self.mask[t] = mask
-            if self.with_state:
-                self.state[t] = pooled_state(env) if self.pooled else env.state()
-            if self.pooled:
-                self.pos_flat[t] = pooled_cell(env)
-            else:
-                self.pos_flat[t] = env.pos[..., 0] * env.w + env.pos[..., 1]
             # act only for the environments still playing: a batch runs until its longest
             # episode ends, and a trained policy finishes most long before (two thirds of
             # the rows were finished ones on the default task)
             playing = np.flatnonzero(~env.done)
             rows = slice(None) if len(playing) == len(env.done) else playing
+            if self.with_state and self.pooled:  # finished rows are never read (not valid)
+                self.state[t][rows] = pooled_state(env, rows=playing)
+            elif self.with_state:
+                self.state[t] = env.state()
+            if self.pooled:
+                self.pos_flat[t] = pooled_cell(env)
+            else:
+                self.pos_flat[t] = env.pos[..., 0] * env.w + env.pos[..., 1]
             with torch.no_grad():
                 obs_t = {k: torch.from_numpy(v[rows]) for k, v in obs.items()}
                 a, logp, _ = act(obs_t, torch.from_numpy(mask[rows]), False)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from uavcover.env.codes import COVERAGE_BITS, UNSEEN
 from uavcover.env.core import CoverageEnv
 from uavcover.env.features import action_features
 from uavcover.env.observe import adaptive_bins
@@ -39,43 +40,83 @@ def policy_obs(env: CoverageEnv, teammates: bool, features: bool = False) -> dic
     return out
 
 
-def pooled_state(env: CoverageEnv, m: int = 8) -> np.ndarray:
+def pooled_state(env: CoverageEnv, m: int = 8, rows: np.ndarray | None = None) -> np.ndarray:
     """A centralized critic's view of the whole state whatever the grid, (E, 3 m^2 + 3).
 
     The state maps (needs nothing more, blocked, agents) averaged over m x m adaptive
     bins of the grid, then the elapsed fraction of max_steps, the fraction still to
-    cover and the fraction of the team still active.
+    cover and the fraction of the team still active. rows: only these environments
+    (len(rows), 3 m^2 + 3), in that order.
     """
     e, h, w = env.num_envs, env.h, env.w
-    full = env.state()
+    rows = np.arange(e) if rows is None else np.asarray(rows, dtype=np.int64)
     r0, r1 = adaptive_bins(h, m)
     c0, c1 = adaptive_bins(w, m)
-    out = np.empty((e, 3 * m * m + 3), np.float32)
-    _bin_means(full[:, :-1].reshape(e, 3, h, w), r0, r1, c0, c1, out)
-    out[:, -3] = full[:, -1]
-    out[:, -2] = env.remaining / np.maximum(env.needed_total, 1)
-    out[:, -1] = env.active.sum(axis=1) / env.n
+    out = np.empty((len(rows), 3 * m * m + 3), np.float32)
+    _pooled_maps(env.code, env.occ, env.wp, env.pad, rows, r0, r1, c0, c1, out)
+    out[:, -3] = env.t / env.config.max_steps
+    out[:, -2] = env.remaining[rows] / np.maximum(env.needed_total[rows], 1)
+    out[:, -1] = env.active[rows].sum(axis=1) / env.n
     return out
 
 
 @njit(cache=True, nogil=True)
-def _bin_means(maps, r0, r1, c0, c1, out):
-    """out[:, :3 m^2] = the means of maps (E, 3, H, W) over the bins [r0, r1) x [c0, c1)
-    (m each), map by map, row-major: a direct sum costs about one add per cell, where
-    an integral image by numpy's cumsum took most of the critic's input time."""
-    e_len, maps_n, _, _ = maps.shape
+def _pooled_maps(code, occ, wp, pad, rows, r0, r1, c0, c1, out):
+    """out[j, :3 m^2] = the means over the bins [r0, r1) x [c0, c1) of environment
+    rows[j]'s three state maps (those of `CoverageEnv.state`: coverage done, code >> 2,
+    occupancy), read straight from the padded code and occupancy grids (E, cells), map by
+    map, bins row-major: building the float maps first cost about as much as the means.
+    Where the bins tile the grid (no overlap) each cell is read once."""
     m_r = len(r0)
     m_c = len(c0)
-    for e in range(e_len):
-        x = 0
-        for g in range(maps_n):
+    h = r1[m_r - 1]
+    w = c1[m_c - 1]
+    tiled = r0[0] == 0 and c0[0] == 0
+    for b in range(1, m_r):
+        tiled = tiled and r0[b] == r1[b - 1]
+    for b in range(1, m_c):
+        tiled = tiled and c0[b] == c1[b - 1]
+    bin_r = np.empty(h, np.int64)
+    bin_c = np.empty(w, np.int64)
+    for b in range(m_r):
+        for r in range(r0[b], r1[b]):
+            bin_r[r] = b
+    for b in range(m_c):
+        for c in range(c0[b], c1[b]):
+            bin_c[c] = b
+    sums = np.empty((3, m_r, m_c), np.float64)
+    for j in range(len(rows)):
+        e = rows[j]
+        sums[:] = 0.0
+        if tiled:
+            for r in range(h):
+                base = (r + pad) * wp + pad
+                br = bin_r[r]
+                for c in range(w):
+                    v = code[e, base + c]
+                    bc = bin_c[c]
+                    if (v & COVERAGE_BITS) != UNSEEN:
+                        sums[0, br, bc] += 1.0
+                    sums[1, br, bc] += v >> 2
+                    if occ[e, base + c]:
+                        sums[2, br, bc] += 1.0
+        else:  # overlapping bins (a side shorter than m): each bin on its own
             for br in range(m_r):
                 for bc in range(m_c):
-                    total = 0.0
                     for r in range(r0[br], r1[br]):
+                        base = (r + pad) * wp + pad
                         for c in range(c0[bc], c1[bc]):
-                            total += maps[e, g, r, c]
-                    out[e, x] = total / ((r1[br] - r0[br]) * (c1[bc] - c0[bc]))
+                            v = code[e, base + c]
+                            if (v & COVERAGE_BITS) != UNSEEN:
+                                sums[0, br, bc] += 1.0
+                            sums[1, br, bc] += v >> 2
+                            if occ[e, base + c]:
+                                sums[2, br, bc] += 1.0
+        x = 0
+        for g in range(3):
+            for br in range(m_r):
+                for bc in range(m_c):
+                    out[j, x] = sums[g, br, bc] / ((r1[br] - r0[br]) * (c1[bc] - c0[bc]))
                     x += 1
 
 
