@@ -18,12 +18,13 @@ def keep_freed_memory(threshold_bytes: int = 1 << 30, pad_bytes: int = 64 << 20)
     """Have glibc's malloc keep freed blocks for reuse instead of handing them back to the
     kernel; True where it took effect (Linux with glibc), False elsewhere.
 
-    Why: a step of training or planning allocates and frees the same few large arrays
-    (torch's and numpy's temporaries, 1-10 MB each). By default glibc serves each from a
-    fresh mmap and unmaps it on free, so every step touches new pages: the actor's
-    forward pass over 256 environments took 1,300 page faults, 4-5 ms of its 8 ms on
-    this machine's VM. With the thresholds raised the blocks are reused (about 30
-    faults). The price is that the process keeps its peak heap until it exits.
+    Why: a training step allocates and frees the same few large arrays (torch's and
+    numpy's temporaries, 1-10 MB each). By default glibc hands freed memory back to the
+    kernel (a large block is unmapped; the top of the heap is trimmed once a few MB of it
+    are free), so the next step faults the same pages in again: the actor's forward pass
+    over 256 environments took 1,313 page faults a call, 8.8 ms, on this project's 2-core
+    VM, and 28 faults, 3.9 ms, with the thresholds raised. The price is that the process
+    keeps its peak heap until it exits.
     threshold_bytes: blocks at least this large still get their own mmap; pad_bytes:
     extra heap asked for at each growth.
     """

@@ -2,7 +2,8 @@
 
 `LearnedPlanner(policy="builtin:emac")` loads a checkpoint (a path, or `builtin:NAME`
 for the policies shipped as package data) and acts greedily (argmax over valid actions)
-unless `sample=True`, through the conflict shield (`shield.py`) unless `shield=False`.
+unless `sample=True`, through the conflict shield (`shield.py`) unless `shield=False`;
+under wind the shield also prices each move's chance of a gust collision (`gust_penalty`).
 EMAC's observation does not depend on the grid or the team size, so one EMAC policy plans
 any area and team; a sensor size the checkpoint has no embedding for is served by the
 nearest trained size, its terrain window centre-cropped or zero-padded (near and far

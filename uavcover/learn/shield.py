@@ -63,7 +63,8 @@ def shielded_actions(
     (Gumbel-max, no torch) or a torch.Generator (torch is imported only then).
     greedy_rows: (E,) bool, environments that act greedily even when sampling.
     gust_penalty: under wind, lowers each move's score by this much per unit probability
-    that a gust makes it collide (logit units; 0: off).
+    that a gust makes it collide (logit units; the wind priced at most GUST_PRICED_UP_TO;
+    0: off; the learned planner uses GUST_PENALTY).
     """
     if not isinstance(scores, np.ndarray):
         scores = scores.detach().cpu().numpy()
