@@ -569,10 +569,12 @@ def _fill(
                             f[11 + s] = scalars[e, i, s]
 
 
-def action_features(env) -> np.ndarray:
+def action_features(env, mask: np.ndarray | None = None) -> np.ndarray:
     """(E, n, 9, NUM_FEATURES) float32: every agent's per-action features (module doc).
 
-    Rows of inactive agents and of masked actions are zero.
+    Rows of inactive agents and of masked actions are zero. mask: `env.action_mask()` of
+    this step where the caller already has it (it is a quarter of the time outside the
+    kernel).
     """
     cfg = env.config
     e, n = env.num_envs, env.n
@@ -589,7 +591,7 @@ def action_features(env) -> np.ndarray:
     view_live &= env.active[:, None, :]  # a loss is heard at once
     idx = np.arange(n)
     view_live[:, idx, idx] = live
-    mask = env.action_mask()
+    mask = env.action_mask() if mask is None else mask
     scalars = np.empty((e, n, 5), np.float32)
     scalars[..., 0] = np.maximum(env.needed_total, 1)[:, None]
     scalars[..., 1] = cfg.wind
@@ -622,9 +624,7 @@ def action_features(env) -> np.ndarray:
     # wind risk: the share of the move's two gust directions that are invalid moves
     bad = ~mask
     risk = 0.5 * (
-        np.take_along_axis(bad, np.broadcast_to(WIND_NEIGHBOURS[:, 0], mask.shape), axis=2)
-        .astype(np.float32)
-        + np.take_along_axis(bad, np.broadcast_to(WIND_NEIGHBOURS[:, 1], mask.shape), axis=2)
+        bad[:, :, WIND_NEIGHBOURS[:, 0]].astype(np.float32) + bad[:, :, WIND_NEIGHBOURS[:, 1]]
     )
     risk[..., 0] = 0.0
     out[..., 9] = np.where(mask, risk, 0.0)

@@ -271,8 +271,9 @@ class Rollout:
         while not env.done.all():
             t = steps
             live = env.active & ~env.done[:, None]
-            mask = moves_first(env.action_mask())
-            obs = policy_obs(env, self.teammates, self.features)
+            raw_mask = env.action_mask()
+            mask = moves_first(raw_mask)
+            obs = policy_obs(env, self.teammates, self.features, raw_mask)
             for k, arr in obs.items():
                 self.obs[k][t] = arr
             self.mask[t] = mask
@@ -383,9 +384,11 @@ def greedy_evaluation(
     env = CoverageEnv(eval_task, episodes, map_spec)
 
     def policy(e: CoverageEnv) -> np.ndarray:
-        obs = {k: torch.from_numpy(v) for k, v in policy_obs(e, teammates, features).items()}
+        raw_mask = e.action_mask()
+        inputs = policy_obs(e, teammates, features, raw_mask)
+        obs = {k: torch.from_numpy(v) for k, v in inputs.items()}
         with torch.no_grad():
-            _, _, scores = act(obs, torch.from_numpy(moves_first(e.action_mask())), True)
+            _, _, scores = act(obs, torch.from_numpy(moves_first(raw_mask)), True)
         return shielded_actions(e, scores, gust_penalty=GUST_PENALTY)
 
     ep = run_episodes(env, policy, seeds=seed)

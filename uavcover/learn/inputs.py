@@ -26,17 +26,20 @@ def policy_obs_dims(env: CoverageEnv, teammates: bool) -> dict[int, int]:
     return {g.k: g.obs_dim + extra for g in env.groups}
 
 
-def policy_obs(env: CoverageEnv, teammates: bool, features: bool = False) -> dict[int, np.ndarray]:
+def policy_obs(
+    env: CoverageEnv, teammates: bool, features: bool = False, mask: np.ndarray | None = None
+) -> dict[int, np.ndarray]:
     """What a learned policy reads: k -> (E, n_k, L_k) float32, the env's observations,
     followed by each agent's teammate view when `teammates`; with `features`, also
-    FEATURES_KEY -> (E, n, 9, F) action features (`uavcover.env.features`)."""
+    FEATURES_KEY -> (E, n, 9, F) action features (`uavcover.env.features`). mask: this
+    step's `env.action_mask()`, where the caller has it already."""
     if teammates:
         view = teammate_view(env)
         out = {g.k: np.concatenate([env.obs[g.k], view[:, g.agents]], axis=-1) for g in env.groups}
     else:
         out = dict(env.obs)
     if features:
-        out[FEATURES_KEY] = action_features(env)
+        out[FEATURES_KEY] = action_features(env, mask)
     return out
 
 
