@@ -43,7 +43,11 @@ def test_upload_verify_arm_take_off_and_fly_over_tcp() -> None:
             cmd.start_mission(link, 1)
             highest = 0.0
             deadline = time.monotonic() + 15
-            while time.monotonic() < deadline and not (v.mission_complete and not st.armed):
+            # the landed state (EXTENDED_SYS_STATE) comes at its own rate, after the
+            # disarmed heartbeat: wait for both
+            while time.monotonic() < deadline and not (
+                v.mission_complete and not st.armed and st.on_ground
+            ):
                 highest = max(highest, st.fix.alt_rel_m)
                 time.sleep(0.02)
             assert highest > 14.0  # it took off, as the ground saw over TCP
