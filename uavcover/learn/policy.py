@@ -209,13 +209,14 @@ class LearnedPlanner:
         return self._gen
 
     def __call__(self, env: CoverageEnv) -> np.ndarray:
-        mask = moves_first(env.action_mask())
+        raw_mask = env.action_mask()
+        mask = moves_first(raw_mask)
         sample = self.sample and self.policy.family != "iql"
         greedy = None
         if sample and self.greedy_first:
             greedy = np.arange(env.num_envs) == 0
         if self.policy.numpy:
-            logits = np.where(mask, self._numpy_logits(env), np.float32(NEG_INF))
+            logits = np.where(mask, self._numpy_logits(env, raw_mask), np.float32(NEG_INF))
             if not self.shield and not sample:
                 return logits.argmax(-1)
             if self.shield:
@@ -228,7 +229,7 @@ class LearnedPlanner:
             import torch
 
             with torch.no_grad():
-                logits = self._logits(env)
+                logits = self._logits(env, raw_mask)
             logits = torch.where(torch.from_numpy(mask), logits, torch.full_like(logits, NEG_INF))
             if self.shield:
                 return shielded_actions(
@@ -244,10 +245,11 @@ class LearnedPlanner:
             picks = np.where(greedy[:, None], torch.as_tensor(logits).argmax(-1).numpy(), picks)
         return picks
 
-    def _numpy_logits(self, env: CoverageEnv) -> np.ndarray:
-        """(E, n, 9) logits of a numpy EMAC actor."""
+    def _numpy_logits(self, env: CoverageEnv, raw_mask: np.ndarray | None = None) -> np.ndarray:
+        """(E, n, 9) logits of a numpy EMAC actor; raw_mask: this step's env.action_mask(),
+        where the caller has it (the features need it too)."""
         net = self.policy.net
-        all_obs = policy_obs(env, self.policy.teammates, self.policy.features)
+        all_obs = policy_obs(env, self.policy.teammates, self.policy.features, raw_mask)
         # only the environments still playing: a batch runs until its longest episode ends
         rows = np.flatnonzero(~env.done)
         emb = np.zeros((len(rows), env.n, net.embed_dim), np.float32)
@@ -258,12 +260,12 @@ class LearnedPlanner:
         out[rows] = net.logits(emb, None if feats is None else feats[rows])
         return out
 
-    def _logits(self, env: CoverageEnv) -> Any:
+    def _logits(self, env: CoverageEnv, raw_mask: np.ndarray | None = None) -> Any:
         import torch
 
         e, n = env.num_envs, env.n
         net = self.policy.net
-        all_obs = policy_obs(env, self.policy.teammates, self.policy.features)
+        all_obs = policy_obs(env, self.policy.teammates, self.policy.features, raw_mask)
         if self.policy.family in ("iac", "iql"):
             heads = net.actors if self.policy.family == "iac" else net.q
             out = torch.zeros((e, n, 9))
