@@ -63,6 +63,16 @@ def pooled_state(env: CoverageEnv, m: int = 8, rows: np.ndarray | None = None) -
     return out
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _add_cell(sums, br, bc, v, occupied):
+    """Add one cell (code v, occupied) to bin (br, bc) of the three state maps' sums."""
+    if (v & COVERAGE_BITS) != UNSEEN:
+        sums[0, br, bc] += 1.0
+    sums[1, br, bc] += v >> 2
+    if occupied:
+        sums[2, br, bc] += 1.0
+
+
 @njit(cache=True, nogil=True)
 def _pooled_maps(code, occ, wp, pad, rows, r0, r1, c0, c1, out):
     """out[j, :3 m^2] = the means over the bins [r0, r1) x [c0, c1) of environment
@@ -94,27 +104,15 @@ def _pooled_maps(code, occ, wp, pad, rows, r0, r1, c0, c1, out):
         if tiled:
             for r in range(h):
                 base = (r + pad) * wp + pad
-                br = bin_r[r]
                 for c in range(w):
-                    v = code[e, base + c]
-                    bc = bin_c[c]
-                    if (v & COVERAGE_BITS) != UNSEEN:
-                        sums[0, br, bc] += 1.0
-                    sums[1, br, bc] += v >> 2
-                    if occ[e, base + c]:
-                        sums[2, br, bc] += 1.0
+                    _add_cell(sums, bin_r[r], bin_c[c], code[e, base + c], occ[e, base + c])
         else:  # overlapping bins (a side shorter than m): each bin on its own
             for br in range(m_r):
                 for bc in range(m_c):
                     for r in range(r0[br], r1[br]):
                         base = (r + pad) * wp + pad
                         for c in range(c0[bc], c1[bc]):
-                            v = code[e, base + c]
-                            if (v & COVERAGE_BITS) != UNSEEN:
-                                sums[0, br, bc] += 1.0
-                            sums[1, br, bc] += v >> 2
-                            if occ[e, base + c]:
-                                sums[2, br, bc] += 1.0
+                            _add_cell(sums, br, bc, code[e, base + c], occ[e, base + c])
         x = 0
         for g in range(3):
             for br in range(m_r):
