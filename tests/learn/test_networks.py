@@ -1,8 +1,9 @@
-"""The networks' tanh (2 sigmoid(2x) - 1, for speed) is tanh, forward and backward."""
+"""The networks: their tanh (2 sigmoid(2x) - 1, for speed) is tanh, and the actor's head
+and embeddings compute what they are documented to compute."""
 
 import torch
 
-from uavcover.learn.networks import Tanh, mlp, tanh
+from uavcover.learn.networks import _DIRECT_SCALE, EmacActor, Tanh, mlp, tanh
 
 
 def test_tanh_matches_torch_forward_and_gradient() -> None:
@@ -22,3 +23,37 @@ def test_mlp_layers_keep_their_state_dict_names() -> None:
     net = mlp([4, 8, 8, 1])
     assert isinstance(net[1], Tanh)
     assert sorted(net.state_dict()) == [f"{i}.{p}" for i in (0, 2, 4) for p in ("bias", "weight")]
+
+
+def _plain_logits(actor: EmacActor, k: int, x: torch.Tensor, feats: torch.Tensor) -> torch.Tensor:
+    """The actor's logits written out as its docstring states them: the embedding of
+    [x, far-field flags], then MLP(tanh(A emb + B phi)) + 8 u . phi with torch.tanh."""
+    lo, hi = actor.far_fields[k]
+    emb = actor.embed[str(k)](torch.cat([x, (x[..., lo:hi] < 1.0 - 1e-4).float()], dim=-1))
+    h = torch.tanh(actor.from_embed(emb)[..., None, :] + actor.from_features(feats))
+    first, last = actor.actor[0], actor.actor[2]
+    out = last(torch.tanh(first(h))) + _DIRECT_SCALE * actor.direct(feats)
+    return out.squeeze(-1)
+
+
+def test_folded_head_and_split_embedding_are_the_plain_network() -> None:
+    """The head folds tanh's affine parts into its layers' weights and the embedding
+    applies its weight's column blocks apart: the same function of the same parameters,
+    values and gradients."""
+    torch.manual_seed(3)
+    actor = EmacActor({5: 40}, 16, 24, far_fields={5: (25, 33)}, action_features=6)
+    for p in actor.parameters():  # zero-initialised layers would hide a wrong fold
+        torch.nn.init.normal_(p, std=0.4)
+    x = torch.rand(7, 3, 40)
+    x[..., 25:33] = (torch.rand(7, 3, 8) < 0.5).float()  # flags on and off
+    feats = torch.rand(7, 3, 9, 6)
+    got = actor.logits(actor.embed_one(5, x), None, feats)
+    want = _plain_logits(actor, 5, x, feats)
+    assert got.shape == (7, 3, 9)
+    assert (got - want).abs().max() < 1e-5
+    grads = torch.autograd.grad(got.square().sum(), list(actor.parameters()))
+    plain = torch.autograd.grad(
+        _plain_logits(actor, 5, x, feats).square().sum(), list(actor.parameters())
+    )
+    for g, p in zip(grads, plain, strict=True):
+        assert (g - p).abs().max() <= 1e-4 * (1.0 + p.abs().max())

@@ -124,10 +124,16 @@ class EmacActor(nn.Module):
 
     def embed_one(self, k: int, x: torch.Tensor) -> torch.Tensor:
         """(..., d) embeddings of type-k observations x (..., obs_dim(k))."""
-        if k in self.far_fields:
-            lo, hi = self.far_fields[k]
-            x = torch.cat([x, (x[..., lo:hi] < 1.0 - 1e-4).to(x.dtype)], dim=-1)
-        return self.embed[str(k)](x)
+        lin = self.embed[str(k)][0]
+        if k not in self.far_fields:
+            return F.relu(lin(x))
+        lo, hi = self.far_fields[k]
+        flags = (x[..., lo:hi] < 1.0 - 1e-4).to(x.dtype)
+        # the layer reads [x, flags]: its two column blocks apply to each part apart, which
+        # spares the copy of every observation that concatenating them would make
+        dim = x.shape[-1]
+        own = F.linear(x, lin.weight[:, :dim], lin.bias)
+        return F.relu(own + F.linear(flags, lin.weight[:, dim:]))
 
     def embeddings(self, obs: dict[int, torch.Tensor]) -> dict[int, torch.Tensor]:
         """k -> (..., d) embeddings of that type's observations (..., obs_dim(k))."""
@@ -144,13 +150,30 @@ class EmacActor(nn.Module):
         if self.action_features:
             if features is None:
                 raise ValueError("this actor scores actions from their features; pass them")
-            h = tanh(self.from_embed(emb)[..., None, :] + self.from_features(features))
-            out = (self.actor(h) + _DIRECT_SCALE * self.direct(features)).squeeze(-1)
+            out = self._action_scores(emb, features)
         else:
             out = self.actor(emb)
         if mask is not None:
             out = torch.where(mask, out, torch.full_like(out, NEG_INF))
         return out
+
+    def _action_scores(self, emb: torch.Tensor, features: torch.Tensor) -> torch.Tensor:
+        """(..., 9) MLP(tanh(A emb + B phi_a)) + u . phi_a for embeddings (..., d) and
+        features (..., 9, F), with tanh(z) = 2 sigmoid(2 z) - 1 and its affine parts folded
+        into the neighbouring layers' weights: each hidden layer is then one sigmoid over
+        the (..., 9, hidden) tensor, where `tanh` makes four passes (the head is most of
+        acting and of the update). The same function of the same parameters."""
+        first, last = self.actor[0], self.actor[2]
+        # z1 = A emb + B phi + (a + b), and sigmoid(2 z1) = (1 + tanh(z1)) / 2
+        a, b = self.from_embed, self.from_features
+        z1 = F.linear(emb, 2.0 * a.weight, 2.0 * (a.bias + b.bias))
+        s1 = torch.sigmoid(z1[..., None, :] + F.linear(features, 2.0 * b.weight))
+        # z2 = W tanh(z1) + c = 2 W s1 + (c - W 1)
+        w2 = first.weight
+        s2 = torch.sigmoid(F.linear(s1, 4.0 * w2, 2.0 * (first.bias - w2.sum(dim=1))))
+        w3 = last.weight
+        out = F.linear(s2, 2.0 * w3, last.bias - w3.sum(dim=1))
+        return (out + F.linear(features, _DIRECT_SCALE * self.direct.weight)).squeeze(-1)
 
 
 class Critic(nn.Module):
