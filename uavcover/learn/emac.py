@@ -172,6 +172,12 @@ class EmacConfig(ActorCriticSettings):
             epochs=1,
             minibatches=8,
             overlap=True,
+            # a 32-wide embedding and head: on held-out seeds 5000-5099 seeds 0-2 reach
+            # 12.77, 12.81, 12.79 (64 wide: 12.69, 12.78, 12.81), and the head over every
+            # agent and action costs half (docs/learning.md, throughput); the shipped
+            # policies are 64 wide (their checkpoints say so)
+            embed_dim=32,
+            hidden=32,
         )
         return EmacConfig(**{**base, **changes})
 
@@ -414,9 +420,11 @@ def _flatten(batch: Batch, groups: list[tuple[int, np.ndarray]], n: int) -> dict
     obs = {}
     for gi, (k, agents) in enumerate(groups):
         t, e, slot = np.nonzero(batch.valid[:, :, agents])
-        obs[k] = torch.from_numpy(batch.obs[k][t, e, slot])
+        obs[k] = torch.from_numpy(_gather(batch.obs[k], t, e, slot))
         if FEATURES_KEY in batch.obs:  # stored in agent order
-            parts.setdefault("features", []).append(batch.obs[FEATURES_KEY][t, e, agents[slot]])
+            parts.setdefault("features", []).append(
+                _gather(batch.obs[FEATURES_KEY], t, e, agents[slot])
+            )
         parts["t"].append(t)
         parts["e"].append(e)
         parts["i"].append(agents[slot])
@@ -433,6 +441,13 @@ def _flatten(batch: Batch, groups: list[tuple[int, np.ndarray]], n: int) -> dict
     return data
 
 
+def _gather(x: np.ndarray, t: np.ndarray, e: np.ndarray, i: np.ndarray) -> np.ndarray:
+    """x[t, e, i] for x (T, E, n, ...): one take along the flattened first three axes
+    (half the time of indexing with three arrays)."""
+    flat = np.ravel_multi_index((t, e, i), x.shape[:3])
+    return x.reshape(-1, *x.shape[3:]).take(flat, axis=0)
+
+
 def _values(critic: Critic, data: dict[str, Any], batch: Batch, sel: np.ndarray | None = None):
     """Critic values of the flattened entries sel (all when None); each distinct state is
     encoded once, however many agents share it."""
@@ -441,9 +456,8 @@ def _values(critic: Critic, data: dict[str, Any], batch: Batch, sel: np.ndarray 
         t, e, i = t[sel], e[sel], i[sel]
     keys = t * batch.state.shape[1] + e
     uniq, which = np.unique(keys, return_inverse=True)
-    states = torch.from_numpy(
-        batch.state[uniq // batch.state.shape[1], uniq % batch.state.shape[1]]
-    )
+    # the (t, e) key is the row of the (T * E, S) view: one take along it
+    states = torch.from_numpy(batch.state.reshape(-1, batch.state.shape[-1]).take(uniq, axis=0))
     cell = torch.from_numpy(batch.pos_flat[t, e, i]) if critic.cell is not None else None
     return critic(states, torch.from_numpy(which), cell)
 
@@ -463,12 +477,12 @@ def _embed_entries(actor: EmacActor, data: dict[str, Any], sel: np.ndarray) -> t
     g_of = data["g"][sel]
     if len(data["groups"]) == 1:  # one sensor type: the entries are that type's, in order
         k = data["groups"][0][0]
-        return actor.embed_one(k, data["obs"][k][data["local"][sel]])
+        return actor.embed_one(k, rows_of(data["obs"][k], data["local"][sel]))
     parts, where = [], []
     for gi, (k, _) in enumerate(data["groups"]):
         rows = np.flatnonzero(g_of == gi)
         if len(rows):
-            parts.append(actor.embed_one(k, data["obs"][k][data["local"][sel[rows]]]))
+            parts.append(actor.embed_one(k, rows_of(data["obs"][k], data["local"][sel[rows]])))
             where.append(rows)
     order = np.argsort(np.concatenate(where), kind="stable")
     return torch.cat(parts)[torch.from_numpy(order)]
@@ -484,9 +498,18 @@ def _embed_grid(actor: EmacActor, batch: Batch, groups, tei: torch.Tensor) -> to
         slot_of[agents] = np.arange(len(agents))
         rows = np.flatnonzero(slot_of[flat[:, 2]] >= 0)
         if len(rows):
-            x = torch.from_numpy(batch.obs[k][flat[rows, 0], flat[rows, 1], slot_of[flat[rows, 2]]])
+            x = torch.from_numpy(
+                _gather(batch.obs[k], flat[rows, 0], flat[rows, 1], slot_of[flat[rows, 2]])
+            )
             out[torch.from_numpy(rows)] = actor.embed_one(k, x)
     return out.reshape(*tei.shape[:-1], actor.embed_dim)
+
+
+def rows_of(x: torch.Tensor, rows: torch.Tensor | np.ndarray) -> torch.Tensor:
+    """x[rows] for int64 row indices (len(rows), ...): `index_select`, which copies whole
+    rows, where indexing with an index array takes 4-5 times as long on the CPU (a
+    mini-batch's features and observations were a quarter of the update)."""
+    return torch.index_select(x, 0, torch.as_tensor(rows))
 
 
 def _update(actor, critic, optim, data, batch, adv, returns, norm, gen, config, imitate=0.0):
@@ -514,21 +537,22 @@ def _update(actor, critic, optim, data, batch, adv, returns, norm, gen, config, 
                 continue
             # the forward passes in bfloat16 where asked (AMX / AVX-512 BF16 matrix units);
             # losses, gradients' accumulation and the optimizer stay float32
+            sel_t = torch.from_numpy(sel)
             with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
                 emb = _embed_entries(actor, data, sel)
-                feats = data["features"][sel] if "features" in data else None
-                logits = actor.logits(emb, data["mask"][sel], feats).float()
+                feats = rows_of(data["features"], sel_t) if "features" in data else None
+                logits = actor.logits(emb, rows_of(data["mask"], sel_t), feats).float()
                 value = _values(critic, data, batch, sel).float()
             logp_all = F.log_softmax(logits, dim=-1)
-            logp = logp_all.gather(-1, data["actions"][sel][:, None]).squeeze(-1)
+            logp = logp_all.gather(-1, rows_of(data["actions"], sel_t)[:, None]).squeeze(-1)
             entropy = -(logp_all.exp() * logp_all).sum(-1).mean()
-            a = adv[sel]
+            a = rows_of(adv, sel_t)
             if ppo:
-                ratio = (logp - data["logp"][sel]).exp()
+                ratio = (logp - rows_of(data["logp"], sel_t)).exp()
                 pg = -torch.min(ratio * a, ratio.clamp(1 - config.clip, 1 + config.clip) * a).mean()
             else:
                 pg = -(logp * a).mean()
-            v_loss = F.mse_loss(value, targets[sel])
+            v_loss = F.mse_loss(value, rows_of(targets, sel_t))
             trip = torch.zeros(())
             if config.triplet_coef > 0:
                 picked = sample_triplets(
@@ -548,7 +572,8 @@ def _update(actor, critic, optim, data, batch, adv, returns, norm, gen, config, 
                     )
             bc = torch.zeros(())
             if imitate > 0 and feats is not None:
-                bc = imitation_loss(logp_all, (feats[..., ASSIGNED] > 0.5) & data["mask"][sel])
+                target = (feats[..., ASSIGNED] > 0.5) & rows_of(data["mask"], sel_t)
+                bc = imitation_loss(logp_all, target)
             loss = (
                 pg
                 + imitate * bc
