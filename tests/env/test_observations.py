@@ -99,3 +99,25 @@ def test_far_field_equals_torch_adaptive_average_pooling() -> None:
         got = _agent_obs(env, 0, i)
         k = env.sensor_k[i]
         np.testing.assert_allclose(got[k * k + 121 : k * k + 121 + 36], want.ravel(), atol=1e-6)
+
+
+
+def test_finished_episodes_keep_the_observation_a_full_refresh_gives() -> None:
+    """A step refreshes only the episodes still playing; an episode that is over keeps
+    its observation, which must be what observing it again would write."""
+    cfg = TaskConfig(size=(8, 9), agents=3, sensors=(3, 5, 7), obstacle_density=0.15)
+    env = CoverageEnv(cfg, 24)
+    env.reset(5)
+    rng = np.random.default_rng(1)
+    finished_steps = 0
+    while not env.done.all():
+        mask = env.action_mask()
+        # a random valid move per agent (the small grid ends episodes at different steps)
+        scores = np.where(mask, rng.random(mask.shape), -1.0)
+        env.step(scores.argmax(axis=-1))
+        kept = {k: v.copy() for k, v in env.obs.items()}
+        env._observe()  # every environment
+        for k, v in kept.items():
+            assert np.array_equal(v, env.obs[k])
+        finished_steps += int((env.done & (env.completion_step < env.t)).sum())
+    assert finished_steps > 0  # some steps did leave finished episodes as they were

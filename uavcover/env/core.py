@@ -245,7 +245,9 @@ class CoverageEnv:
         self.completion_step[finished] = t
         self._record()
         self.done |= finished | ~self.active.any(axis=1) | (t >= cfg.max_steps)
-        self._observe()
+        # an episode over before this step keeps its observation: nothing it is made of
+        # changed (no move, no sensing), unless a delay's past view is still catching up
+        self._observe(None if cfg.comm_delay else np.flatnonzero(live_env))
         return StepResult(self.obs, self.rewards, self.done, self.active)
 
     def mark_seen(self, seen: np.ndarray, last_action: np.ndarray | None = None) -> None:
@@ -431,8 +433,10 @@ class CoverageEnv:
         self.trail_active[:, t] = self.active
         self.coverage_curve[:, t] = self.coverage()
 
-    def _observe(self) -> None:
+    def _observe(self, envs: np.ndarray | None = None) -> None:
+        """Refresh `obs` of the environments `envs` (indices; None: all of them)."""
         e, n = self.num_envs, self.n
+        envs = np.arange(e) if envs is None else envs
         cfg = self.config
         delay = cfg.comm_delay
         if delay > 0:
@@ -445,10 +449,10 @@ class CoverageEnv:
             np.not_equal(past[:, None, :], UNSEEN, out=know)
             know |= self.own.reshape(e, n, self.cells)
             done = self.know.reshape(-1).view(np.uint8)
-            maps = e * n
+            maps = (envs[:, None] * n + np.arange(n)).reshape(-1)
         else:
             done = self.code.reshape(-1)
-            maps = e
+            maps = envs
         kernels.summed_area(
             done,
             maps,
@@ -471,6 +475,7 @@ class CoverageEnv:
                 self.h,
                 self.w,
                 self.pos,
+                envs,
                 g.agents,
                 g.k,
                 cfg.near_field,

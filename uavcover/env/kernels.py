@@ -315,7 +315,7 @@ def stamp_own(
 @njit(cache=True, nogil=True)
 def summed_area(
     done: np.ndarray,
-    maps: int,
+    maps: np.ndarray,
     cells: int,
     wp: int,
     pad: int,
@@ -327,9 +327,10 @@ def summed_area(
     """Summed-area tables (maps, h+1, w+1) float32 of the nonzero cells of padded maps.
 
     done: (maps * cells,) flat padded maps; a cell counts when `done & 3` (code maps) or
-    when True (bool knowledge maps, stored as 0/1); done_of: (256,) value of each code.
+    when True (bool knowledge maps, stored as 0/1); maps: the indices of the maps to
+    (re)compute; done_of: (256,) value of each code.
     """
-    for b in range(maps):
+    for b in maps:
         base = b * cells
         for y in range(h):
             acc = np.float32(0.0)
@@ -356,6 +357,7 @@ def observe(
     h: int,
     w: int,
     pos: np.ndarray,
+    envs: np.ndarray,
     agents: np.ndarray,
     k: int,
     j: int,
@@ -375,7 +377,7 @@ def observe(
     tables (maps, h+1, w+1); bins: (4, m) row start, row end, column start, column end of
     the far-field bins relative to the window corner (r-h, c-w); bin_area, inv_area: (m*m,)
     float32 cells per bin and its inverse; terrain_of, done_of: (256,) float32 value of
-    each code.
+    each code; envs: the environments to observe (the others' rows are left as they are).
     """
     m = bins.shape[1]
     n = pos.shape[1]
@@ -385,7 +387,7 @@ def observe(
     x0 = np.empty(m, np.int64)
     x1 = np.empty(m, np.int64)
     flat_sat = sat.reshape(-1)
-    for e in range(pos.shape[0]):
+    for e in envs:
         for s in range(agents.shape[0]):
             i = agents[s]
             r = pos[e, i, 0]
