@@ -3,7 +3,8 @@ and embeddings compute what they are documented to compute."""
 
 import torch
 
-from uavcover.learn.networks import _DIRECT_SCALE, EmacActor, Tanh, mlp, tanh
+from uavcover.learn.inputs import NEG_INF
+from uavcover.learn.networks import _DIRECT_SCALE, EmacActor, Tanh, choose_actions, mlp, tanh
 
 
 def test_tanh_matches_torch_forward_and_gradient() -> None:
@@ -57,3 +58,17 @@ def test_folded_head_and_split_embedding_are_the_plain_network() -> None:
     )
     for g, p in zip(grads, plain, strict=True):
         assert (g - p).abs().max() <= 1e-4 * (1.0 + p.abs().max())
+
+
+def test_sampled_actions_follow_the_softmax_and_never_a_masked_one() -> None:
+    logits = torch.tensor([0.0, 1.0, NEG_INF, 2.0, -0.5, NEG_INF, 0.3, 0.0, 1.5])
+    batch = logits.expand(100_000, 9).contiguous()
+    gen = torch.Generator().manual_seed(0)
+    a, logp = choose_actions(batch, False, gen)
+    freq = torch.bincount(a, minlength=9).double() / len(a)
+    p = torch.softmax(logits.double(), -1)
+    assert freq[2] == 0 and freq[5] == 0
+    assert (freq - p).abs().max() < 0.006  # about 4 standard errors of the largest share
+    assert torch.allclose(logp, torch.log_softmax(logits, -1)[a])
+    greedy, _ = choose_actions(batch[:3], True, gen)
+    assert (greedy == 3).all()
