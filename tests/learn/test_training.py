@@ -36,7 +36,10 @@ def _random_coverage() -> float:
 RUNS = {
     "emac": lambda: emac.train(emac.EmacConfig(episodes=2880, envs=16, seed=0, **TINY)),
     # emac-ppo's learning machinery on the observation alone (the per-action features make
-    # even the untrained actor head for frontier: `test_feature_policy_learns`)
+    # even the untrained actor head for frontier: `test_feature_policy_learns`), 64 wide
+    # as the observation-only policies are: at the recipe's 32 (which reads the features)
+    # this run's coverage went from 0.665 to 0.612 in its 640 episodes, at 64 from 0.507
+    # to 0.902
     "emac-ppo": lambda: emac.train(
         emac.EmacConfig.ppo(
             episodes=640,
@@ -45,6 +48,8 @@ RUNS = {
             action_features=False,
             imitation_coef=0.0,
             pooled_critic=False,
+            embed_dim=64,
+            hidden=64,
             **TINY,
         )
     ),
