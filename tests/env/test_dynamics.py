@@ -253,3 +253,51 @@ def test_random_instances_have_connected_free_space_and_exact_density() -> None:
         for r, c in inst.starts[e]:
             assert free[r, c]
         assert len({tuple(s) for s in inst.starts[e]}) == 3
+
+
+def _plain_collisions(env: CoverageEnv, a: np.ndarray) -> np.ndarray:
+    """The collision rules of core.py's docstring, agent pair by agent pair, on the
+    unpadded maps: off the grid, into an obstacle or an occupied cell, cutting a blocked
+    corner, one target cell or one midpoint (a swap, or diagonals crossing) with a mover."""
+    blocked = env.blocked_map()
+    out = np.zeros(a.shape, dtype=bool)
+    for e in range(env.num_envs):
+        taken = {tuple(p) for p in env.pos[e]}
+        free = {(r, c) for r in range(env.h) for c in range(env.w) if not blocked[e, r, c]}
+        moves = []
+        for i in range(env.n):
+            dr, dc = DELTAS[a[e, i]]
+            r, c = env.pos[e, i]
+            moves.append(((r + dr, c + dc), (2 * r + dr, 2 * c + dc)))
+            if a[e, i] == 0:
+                continue
+            hit = (r + dr, c + dc) not in free or (r + dr, c + dc) in taken
+            if dr and dc:
+                hit = hit or (r + dr, c) not in free or (r, c + dc) not in free
+            out[e, i] = hit
+        for i in range(env.n):
+            for j in range(i + 1, env.n):
+                if (
+                    a[e, i]
+                    and a[e, j]
+                    and (moves[i][0] == moves[j][0] or moves[i][1] == moves[j][1])
+                ):
+                    out[e, i] = out[e, j] = True
+    return out
+
+
+def test_collisions_match_the_rules_pair_by_pair() -> None:
+    """The batched collision kernel against the rules written out, on random moves of a
+    crowded, obstacle-dense batch (edges, obstacles, corners and teammates all hit)."""
+    cfg = TaskConfig(size=(7, 9), agents=6, sensors=(3,) * 6, obstacle_density=0.25)
+    env = CoverageEnv(cfg, 48)
+    env.reset(2)
+    rng = np.random.default_rng(4)
+    hits = 0
+    for _ in range(12):
+        a = rng.integers(0, 9, size=(env.num_envs, env.n))
+        got = env._collisions(a)
+        assert np.array_equal(got, _plain_collisions(env, a))
+        hits += int(got.sum())
+        env.step(np.where(got, 0, a))  # the colliding ones stay
+    assert hits > 0

@@ -382,7 +382,7 @@ class CoverageEnv:
 
     def _collisions(self, a: np.ndarray) -> np.ndarray:
         """(E, n) bool: which of the chosen moves a collide (see the module docstring)."""
-        return collisions(self.code, self.occ, self.flat, self.pos, a, self.wp, self.pad)
+        return collisions(self.code, self.occ, self.flat, self.pos, a, self.wp)
 
     def _sense(self, sensing: np.ndarray, reward: bool = False) -> None:
         """Mark the footprints of sensing agents (E, n) seen; individual rewards and metrics."""

@@ -1,15 +1,19 @@
 """Which moves of a step collide, for a whole batch at once (the rules: core.py's docstring).
 
-Collisions with the map are gathers from the code map; collisions between agents are
-duplicate keys among the movers (one target cell, or one move midpoint: swaps and
-diagonals crossing at a corner), found by one sort instead of comparing every pair.
+Collisions with the map are reads of the code map at the target cell (and, for a
+diagonal, at the two orthogonal neighbours it passes); collisions between agents are two
+movers of one environment with the same target cell or the same move midpoint (a swap,
+or two diagonals crossing at a corner). One compiled pass over the batch: the numpy
+version it replaces made some twenty array passes a step, about 200 us for 256
+environments.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from uavcover.env.actions import DELTAS, IS_DIAGONAL
+from uavcover.env.actions import DELTAS
 from uavcover.env.codes import BLOCKED
 
 
@@ -20,48 +24,49 @@ def collisions(
     pos: np.ndarray,
     actions: np.ndarray,
     wp: int,
-    pad: int,
 ) -> np.ndarray:
     """(E, n) bool: which of the moves collide.
 
     code, occ: (E, cells) padded flat code map and occupancy; flat: (E, n) padded flat
     cell of each agent; pos: (E, n, 2) its (row, col); actions: (E, n) in 0..8; wp: padded
-    row length; pad: padding width.
+    row length.
     """
-    moving = actions != 0
-    if not moving.any():
-        return np.zeros_like(moving)
-    e, cells = code.shape
-    base = (np.arange(e, dtype=np.int64) * cells)[:, None]
-    code1 = code.reshape(-1)
-    d = DELTAS[actions]  # (E, n, 2)
-    here = base + flat
-    tgt = here + d[..., 0] * wp + d[..., 1]
-    hit = (code1[tgt] & BLOCKED).astype(bool) | occ.reshape(-1)[tgt]
-    diag = IS_DIAGONAL[actions]
-    if diag.any():  # no corner cutting: both orthogonal neighbours must be enterable
-        side = code1[here + d[..., 0] * wp] | code1[here + d[..., 1]]
-        hit |= diag & (side & BLOCKED).astype(bool)
-    if actions.shape[1] > 1:
-        # Doubled coordinates make every move's midpoint a grid point of its own.
-        mid = (2 * (pos[..., 0] + pad) + d[..., 0]) * (2 * wp) + 2 * (pos[..., 1] + pad) + d[..., 1]
-        mid_keys = 4 * base + mid + e * cells  # numbered after every target key
-        dup = duplicated(np.concatenate([tgt[moving], mid_keys[moving]]))
-        m = int(moving.sum())
-        clash = np.zeros_like(moving)
-        clash[moving] = dup[:m] | dup[m:]
-        hit |= clash
-    return hit & moving
-
-
-def duplicated(keys: np.ndarray) -> np.ndarray:
-    """Bool mask (len(keys),): True where the key occurs more than once."""
-    order = np.argsort(keys, kind="stable")
-    sk = keys[order]
-    eq = sk[1:] == sk[:-1]
-    dup_sorted = np.zeros(len(keys), dtype=bool)
-    dup_sorted[1:] |= eq
-    dup_sorted[:-1] |= eq
-    out = np.empty_like(dup_sorted)
-    out[order] = dup_sorted
+    out = np.zeros(actions.shape, dtype=np.bool_)
+    moves = np.ascontiguousarray(actions, dtype=np.int64)
+    _collide(code, occ, flat, pos, moves, wp, DELTAS, BLOCKED, out)
     return out
+
+
+@njit(cache=True, nogil=True)
+def _collide(code, occ, flat, pos, actions, wp, deltas, blocked, out):
+    """out (E, n) bool set where a move collides (`collisions`); midpoints in doubled
+    coordinates, 2 * cell + delta, so that every move's midpoint is a point of its own."""
+    e_len, n = actions.shape
+    tgt = np.empty(n, np.int64)
+    mid_r = np.empty(n, np.int64)
+    mid_c = np.empty(n, np.int64)
+    for e in range(e_len):
+        for i in range(n):
+            a = actions[e, i]
+            if a == 0:
+                continue
+            dr = deltas[a, 0]
+            dc = deltas[a, 1]
+            here = flat[e, i]
+            t = here + dr * wp + dc
+            tgt[i] = t
+            mid_r[i] = 2 * pos[e, i, 0] + dr
+            mid_c[i] = 2 * pos[e, i, 1] + dc
+            hit = (code[e, t] & blocked) != 0 or occ[e, t]
+            if dr != 0 and dc != 0:  # no corner cutting: both orthogonal cells enterable
+                hit = hit or ((code[e, here + dr * wp] | code[e, here + dc]) & blocked) != 0
+            out[e, i] = hit
+        for i in range(n):
+            if actions[e, i] == 0:
+                continue
+            for j in range(i + 1, n):
+                if actions[e, j] == 0:
+                    continue
+                if tgt[i] == tgt[j] or (mid_r[i] == mid_r[j] and mid_c[i] == mid_c[j]):
+                    out[e, i] = True
+                    out[e, j] = True
