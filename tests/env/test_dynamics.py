@@ -301,3 +301,33 @@ def test_collisions_match_the_rules_pair_by_pair() -> None:
         hits += int(got.sum())
         env.step(np.where(got, 0, a))  # the colliding ones stay
     assert hits > 0
+
+
+def test_action_mask_matches_the_rules_move_by_move() -> None:
+    """Each move is allowed unless its target is off the grid, blocked or held by an
+    agent, or it cuts a blocked corner; stay always is; a finished episode's or a lost
+    agent's only move is to stay."""
+    cfg = TaskConfig(size=(7, 9), agents=6, sensors=(3,) * 6, obstacle_density=0.25)
+    env = CoverageEnv(cfg, 48)
+    env.reset(3)
+    env.active[0, 2] = False
+    env.done[1] = True
+    blocked = env.blocked_map()
+    mask = env.action_mask()
+    for e in range(env.num_envs):
+        taken = {tuple(p) for p in env.pos[e]}
+        for i in range(env.n):
+            r, c = env.pos[e, i]
+            for a, (dr, dc) in enumerate(DELTAS):
+
+                def free(rr: int, cc: int, e: int = e) -> bool:
+                    return 0 <= rr < env.h and 0 <= cc < env.w and not blocked[e, rr, cc]
+
+                ok = free(r + dr, c + dc) and (r + dr, c + dc) not in taken
+                if dr and dc:
+                    ok = ok and free(r + dr, c) and free(r, c + dc)
+                if a == 0:
+                    ok = True
+                elif not env.active[e, i] or env.done[e]:
+                    ok = False
+                assert mask[e, i, a] == ok, (e, i, a)

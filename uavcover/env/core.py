@@ -33,11 +33,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavcover.env import kernels, rng
-from uavcover.env.actions import DELTAS, IS_DIAGONAL, NUM_ACTIONS, STEP_LENGTH, WIND_NEIGHBOURS
+from uavcover.env.actions import DELTAS, NUM_ACTIONS, STEP_LENGTH, WIND_NEIGHBOURS
 from uavcover.env.codes import BLOCKED, COVERAGE_BITS, FREE_OF_NEED, SEEN, UNSEEN
 from uavcover.env.config import TaskConfig
 from uavcover.env.instances import Instances, MapSpec, generate
-from uavcover.env.moves import collisions
+from uavcover.env.moves import action_mask, collisions
 from uavcover.env.observe import far_field_bins, obs_dim
 from uavcover.errors import ConfigError
 
@@ -94,7 +94,6 @@ class CoverageEnv:
         )
         self.sensor_k = np.array(config.sensors, dtype=np.int64)
 
-        self._base = (np.arange(e, dtype=np.int64) * self.cells)[:, None]  # (E, 1)
         self._move_off = DELTAS[:, 0] * wp + DELTAS[:, 1]  # (9,) flat offset of each move
         self._interior = (slice(None), slice(p, p + h), slice(p, p + w))
 
@@ -274,18 +273,8 @@ class CoverageEnv:
         Masks blocked targets, corner cutting and cells held by other agents; it cannot mask
         two agents choosing one free cell, which the step resolves as a collision.
         """
-        code = self.code.reshape(-1)
-        here = (self._base + self.flat)[:, :, None]  # (E, n, 1)
-        bad = (code[here + self._move_off] & BLOCKED).astype(bool)
-        bad |= self.occ.reshape(-1)[here + self._move_off]
-        corner = (code[here + DELTAS[:, 0] * self.wp] | code[here + DELTAS[:, 1]]) & BLOCKED
-        bad |= corner.astype(bool) & IS_DIAGONAL
-        bad[:, :, 0] = False
-        mask = ~bad
-        idle = ~(self.active & ~self.done[:, None])
-        mask[idle] = False
-        mask[idle, 0] = True
-        return mask
+        playing = self.active & ~self.done[:, None]
+        return action_mask(self.code, self.occ, self.flat, playing, self.wp)
 
     def state(self) -> np.ndarray:
         """Global state for a centralized critic, (E, 3*H*W + 1) float32.

@@ -1,4 +1,5 @@
-"""Which moves of a step collide, for a whole batch at once (the rules: core.py's docstring).
+"""Which moves of a step collide, and which moves the action mask allows, for a whole batch
+at once (the rules: core.py's docstring).
 
 Collisions with the map are reads of the code map at the target cell (and, for a
 diagonal, at the two orthogonal neighbours it passes); collisions between agents are two
@@ -70,3 +71,40 @@ def _collide(code, occ, flat, pos, actions, wp, deltas, blocked, out):
                 if tgt[i] == tgt[j] or (mid_r[i] == mid_r[j] and mid_c[i] == mid_c[j]):
                     out[e, i] = True
                     out[e, j] = True
+
+
+def action_mask(
+    code: np.ndarray, occ: np.ndarray, flat: np.ndarray, playing: np.ndarray, wp: int
+) -> np.ndarray:
+    """(E, n, 9) bool: the moves that are not certain collisions (`CoverageEnv.action_mask`).
+
+    code, occ: (E, cells) padded flat code map and occupancy; flat: (E, n) padded flat
+    cell of each agent; playing: (E, n) bool agents that act (the others may only stay);
+    wp: padded row length. One compiled pass (the numpy version took about 250 us for
+    256 environments, as long as the collisions did).
+    """
+    out = np.empty((*flat.shape, len(DELTAS)), dtype=np.bool_)
+    _mask(code, occ, flat, playing, wp, DELTAS, BLOCKED, out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _mask(code, occ, flat, playing, wp, deltas, blocked, out):
+    """out (E, n, 9): stay always; a move where its target is neither blocked nor
+    occupied and, for a diagonal, neither orthogonal cell it passes is blocked."""
+    e_len, n = flat.shape
+    for e in range(e_len):
+        for i in range(n):
+            out[e, i, 0] = True
+            here = flat[e, i]
+            for a in range(1, deltas.shape[0]):
+                if not playing[e, i]:
+                    out[e, i, a] = False
+                    continue
+                dr = deltas[a, 0]
+                dc = deltas[a, 1]
+                t = here + dr * wp + dc
+                ok = (code[e, t] & blocked) == 0 and not occ[e, t]
+                if ok and dr != 0 and dc != 0:
+                    ok = ((code[e, here + dr * wp] | code[e, here + dc]) & blocked) == 0
+                out[e, i, a] = ok
