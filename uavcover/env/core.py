@@ -37,7 +37,7 @@ from uavcover.env.actions import DELTAS, NUM_ACTIONS, STEP_LENGTH, WIND_NEIGHBOU
 from uavcover.env.codes import BLOCKED, COVERAGE_BITS, FREE_OF_NEED, SEEN, UNSEEN
 from uavcover.env.config import TaskConfig
 from uavcover.env.instances import Instances, MapSpec, generate
-from uavcover.env.moves import action_mask, collisions
+from uavcover.env.moves import action_mask, collisions, set_cells
 from uavcover.env.observe import far_field_bins, obs_dim
 from uavcover.errors import ConfigError
 
@@ -334,10 +334,7 @@ class CoverageEnv:
 
     def _occupy(self, which: np.ndarray, value: bool) -> None:
         """Mark the cells of the agents `which` (E, n) occupied or free."""
-        if which.any():
-            # Agents not in `which` write to padded index 0, which is never a cell.
-            np.put_along_axis(self.occ, np.where(which, self.flat, 0), value, axis=1)
-            self.occ[:, 0] = False
+        set_cells(self.occ, self.flat, which, value)
 
     def _schedule_drops(self) -> None:
         cfg = self.config

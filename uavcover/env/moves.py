@@ -108,3 +108,12 @@ def _mask(code, occ, flat, playing, wp, deltas, blocked, out):
                 if ok and dr != 0 and dc != 0:
                     ok = ((code[e, here + dr * wp] | code[e, here + dc]) & blocked) == 0
                 out[e, i, a] = ok
+
+
+@njit(cache=True, nogil=True)
+def set_cells(occ: np.ndarray, flat: np.ndarray, which: np.ndarray, value: bool) -> None:
+    """occ[e, flat[e, i]] = value for the agents which (E, n) bool; occ (E, cells)."""
+    for e in range(flat.shape[0]):
+        for i in range(flat.shape[1]):
+            if which[e, i]:
+                occ[e, flat[e, i]] = value
