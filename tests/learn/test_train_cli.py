@@ -97,6 +97,7 @@ def test_bench_train_json_has_its_fields() -> None:
     assert report["settings"]["overlap"] is True
     assert max(report["collect_s"], report["update_s"]) <= report["wall_s"] + 1e-6
     assert report["settings"]["envs"] == 32 and report["settings"]["algo"] == "emac-ppo"
+    assert report["settings"]["hidden"] == report["settings"]["embed_dim"] == 32
 
 
 def test_bench_train_set_changes_the_recipe() -> None:

@@ -53,6 +53,8 @@ def bench_train(episodes: int = 4096, seed: int = 0, **changes: Any) -> dict[str
             "minibatches": cfg.minibatches,
             "overlap": cfg.overlap,
             "bf16": cfg.bf16,
+            "embed_dim": cfg.embed_dim,
+            "hidden": cfg.hidden,
             "seed": seed,
             "torch_threads": cfg.torch_threads,
             "torch": torch.__version__,
@@ -68,6 +70,7 @@ def print_bench_train(report: dict[str, Any]) -> None:
     print(
         f"bench train: emac-ppo, {report['episodes']} episodes, E = {s['envs']}, "
         f"{s['epochs']} epochs x {s['minibatches']} mini-batches, "
+        f"embedding {s['embed_dim']} and head {s['hidden']} wide, "
         f"overlap {'on' if s['overlap'] else 'off'}, bf16 {'on' if s['bf16'] else 'off'}, "
         f"seed {s['seed']}, {s['torch_threads']} torch thread(s), torch {s['torch']}"
     )
