@@ -5,7 +5,7 @@ Collisions with the map are reads of the code map at the target cell (and, for a
 diagonal, at the two orthogonal neighbours it passes); collisions between agents are two
 movers of one environment with the same target cell or the same move midpoint (a swap,
 or two diagonals crossing at a corner). One compiled pass over the batch: the numpy
-version it replaces made some twenty array passes a step, about 200 us for 256
+version it replaces made some twenty array passes a step, about 110 us for 256
 environments.
 """
 
@@ -80,7 +80,7 @@ def action_mask(
 
     code, occ: (E, cells) padded flat code map and occupancy; flat: (E, n) padded flat
     cell of each agent; playing: (E, n) bool agents that act (the others may only stay);
-    wp: padded row length. One compiled pass (the numpy version took about 250 us for
+    wp: padded row length. One compiled pass (the numpy version took about 110 us for
     256 environments, as long as the collisions did).
     """
     out = np.empty((*flat.shape, len(DELTAS)), dtype=np.bool_)
