@@ -138,25 +138,60 @@ def _reference_first_moves(trav: np.ndarray, start: tuple[int, int]):
 
 @pytest.mark.parametrize("shape", [(16, 16), (7, 12), (1, 5)])
 def test_first_moves_bfs_matches_a_plain_bfs(shape: tuple[int, int]) -> None:
+    """The kernel's BFS over the valid-move bit sets (`_move_bits`) gives a plain BFS's
+    distances and first moves, and its Voronoi split of two agents is the nearest one
+    (ties to the first)."""
+    from uavcover.env.actions import DELTAS
     from uavcover.env.features import (
-        _ACT_OF,
         _UNREACHED,
-        _first_moves_padded,
+        _VALID_MOVES,
+        _first_moves,
+        _move_bits,
         _pad_traversable,
     )
 
     h, w = shape
     rng = np.random.default_rng(3)
-    cells = (h + 2) * (w + 2)
-    tp = np.empty(cells, bool)
-    dist_p, first_p = np.empty(cells, np.int32), np.empty(cells, np.int32)
+    tp = np.empty((h + 2) * (w + 2), bool)
+    moves = np.empty(h * w, np.int32)
+    offsets = DELTAS[:, 0] * w + DELTAS[:, 1]
     queue = np.empty(h * w + 16, np.int64)
-    dist, first = np.empty((h, w), np.int32), np.empty((h, w), np.int32)
+    dist, first = np.empty((2, h * w), np.int32), np.empty((2, h * w), np.int32)
     for _ in range(20):
         trav = rng.random((h, w)) > 0.25
-        start = (int(rng.integers(h)), int(rng.integers(w)))  # may be a blocked cell
+        starts = [(int(rng.integers(h)), int(rng.integers(w))) for _ in range(2)]
         _pad_traversable(trav, tp)
-        _first_moves_padded(tp, h, w, *start, _ACT_OF, dist_p, first_p, queue, dist, first)
-        ref_dist, ref_first = _reference_first_moves(trav, start)
-        np.testing.assert_array_equal(np.where(dist == _UNREACHED, -1, dist), ref_dist)
-        np.testing.assert_array_equal(first, ref_first)
+        _move_bits(tp, h, w, _VALID_MOVES, moves)
+        nearest = np.full(h * w, _UNREACHED, np.int32)
+        owner = np.full(h * w, -1, np.int32)
+        for j, (r, c) in enumerate(starts):  # a start may be a blocked cell
+            _first_moves(moves, offsets, r * w + c, j, queue, dist[j], first[j], nearest, owner)
+            ref_dist, ref_first = _reference_first_moves(trav, (r, c))
+            got = dist[j].reshape(h, w)
+            np.testing.assert_array_equal(np.where(got == _UNREACHED, -1, got), ref_dist)
+            np.testing.assert_array_equal(first[j].reshape(h, w), ref_first)
+        reached = dist.min(axis=0) < _UNREACHED
+        np.testing.assert_array_equal(owner, np.where(reached, dist.argmin(axis=0), -1))
+
+
+def test_frontier_bfs_over_move_bits_is_bfs_plane() -> None:
+    """`_bfs_moves` (multi-source, over the valid-move bit sets) is `kernels.bfs_plane`."""
+    from uavcover.env.actions import DELTAS
+    from uavcover.env.features import _VALID_MOVES, _bfs_moves, _move_bits, _pad_traversable
+    from uavcover.env.kernels import bfs_plane
+
+    rng = np.random.default_rng(5)
+    for h, w in [(16, 16), (9, 23), (1, 6)]:
+        tp = np.empty((h + 2) * (w + 2), bool)
+        moves = np.empty(h * w, np.int32)
+        queue = np.empty(h * w + 16, np.int64)
+        dist, ref = np.empty(h * w, np.int32), np.empty((h, w), np.int32)
+        for _ in range(20):
+            trav = rng.random((h, w)) > 0.3
+            sources = rng.random((h, w)) < 0.05  # some on blocked cells: they still start
+            _pad_traversable(trav, tp)
+            _move_bits(tp, h, w, _VALID_MOVES, moves)
+            cells = np.flatnonzero(sources)
+            _bfs_moves(moves, DELTAS[:, 0] * w + DELTAS[:, 1], cells, len(cells), dist, queue)
+            bfs_plane(trav, sources, ref, queue)
+            np.testing.assert_array_equal(dist.reshape(h, w), ref)

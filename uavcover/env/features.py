@@ -68,7 +68,7 @@ from uavcover.env.isolation import (
     ISOLATION_WINDOW,
     bonus_applies,
 )
-from uavcover.env.kernels import BFS_UNREACHED, bfs_plane, risk_near
+from uavcover.env.kernels import BFS_UNREACHED, risk_near
 
 FEATURES: tuple[str, ...] = (
     "gain",
@@ -90,16 +90,33 @@ FEATURES: tuple[str, ...] = (
 )
 NUM_FEATURES = len(FEATURES)
 _UNREACHED = BFS_UNREACHED
-#: action index of each (d_row + 1, d_col + 1)
-_ACT_OF = np.zeros((3, 3), np.int64)
-for _a, (_dr, _dc) in enumerate(DELTAS):
-    _ACT_OF[_dr + 1, _dc + 1] = _a
+#: the moves' (d_row, d_col), as tuples that numba compiles in as constants
+_DR = tuple(int(d) for d in DELTAS[:, 0])
+_DC = tuple(int(d) for d in DELTAS[:, 1])
+
+
+def _valid_moves_table() -> np.ndarray:
+    """(512,) int32: for the bit set of a cell's traversable neighbours (bit a: the cell
+    action a moves onto, a = 1..8), the bit set of the actions valid from it: a diagonal
+    only past both orthogonal neighbours (the env's no corner cutting)."""
+    table = np.zeros(1 << 9, np.int32)
+    for free in range(0, 1 << 9, 2):
+        for a in range(1, 9):
+            dr, dc = DELTAS[a]
+            past = [b for b in range(1, 9) if tuple(DELTAS[b]) in ((dr, 0), (0, dc))]
+            if free & (1 << a) and all(free & (1 << b) for b in past if dr and dc):
+                table[free] |= 1 << a
+    return table
+
+
+#: `_valid_moves_table()`, indexed by the neighbours' bit set
+_VALID_MOVES = _valid_moves_table()
 
 
 @njit(cache=True, nogil=True)
 def _pad_traversable(trav, tp):
     """tp ((H + 2) * (W + 2),) bool: trav (H, W) inside a border of blocked cells, flat, so
-    that a BFS on it needs no bounds tests."""
+    that reading a cell's neighbours needs no bounds tests."""
     h, w = trav.shape
     wp = w + 2
     for c in range(wp):
@@ -113,54 +130,101 @@ def _pad_traversable(trav, tp):
 
 
 @njit(cache=True, nogil=True)
-def _first_moves_padded(tp, h, w, pr, pc, act_of, dist_p, first_p, queue, dist, first):
-    """BFS from (pr, pc) over the padded map tp of `_pad_traversable` that also records,
-    per cell, the bit set of first moves (action indices) that start some shortest path
-    to it: bit a of first[r, c] is set iff moving by action a is optimal for reaching
-    (r, c). The moves are the env's (no corner cutting). On the padded map a neighbour is
-    the cell index plus an offset, with no bounds tests (5.6 against 6.9 us per 16 x 16
-    BFS). dist_p, first_p ((H + 2) * (W + 2),) int32 scratch; dist, first (H, W) filled in
-    place (_UNREACHED, 0 where the BFS does not reach)."""
+def _move_bits(tp, h, w, valid_moves, moves):
+    """moves (H * W,) int32, flat: bit a of moves[r * W + c] is set iff action a (1..8) is
+    a valid move from (r, c) on the padded map tp of `_pad_traversable`: onto a
+    traversable cell, a diagonal only past two traversable orthogonal neighbours (the
+    env's moves; (r, c) itself may be blocked). valid_moves: `_VALID_MOVES`. Computed
+    once per view, it spares every BFS of the view the bounds and corner tests. The
+    moves are the compile-time tuples _DR, _DC, and the table look-up is a loop of its
+    own, so that the gathering loop vectorizes (0.95 against 2.8 us on 16 x 16)."""
     wp = w + 2
-    size = (h + 2) * wp
-    for p in range(size):
-        dist_p[p] = _UNREACHED
-        first_p[p] = 0
-    start = (pr + 1) * wp + pc + 1
-    dist_p[start] = 0
+    for r in range(h):
+        base = (r + 1) * wp + 1
+        row = r * w
+        for c in range(w):
+            free = 0
+            for a in range(1, 9):
+                free |= np.int32(tp[base + c + _DR[a] * wp + _DC[a]]) << a
+            moves[row + c] = free
+        for c in range(w):
+            moves[row + c] = valid_moves[moves[row + c]]
+
+
+@njit(cache=True, nogil=True)
+def _first_moves(moves, offsets, start, j, queue, dist, first, nearest, owner):
+    """BFS from the flat cell start over the valid moves of `_move_bits` that also
+    records, per cell, the bit set of first moves (action indices) that start some
+    shortest path to it: bit a of first[p] is set iff moving by action a is optimal for
+    reaching p. offsets (9,): the flat index step of each action (d_row * W + d_col);
+    dist, first (H * W,) int32 filled in place (_UNREACHED, 0 where the BFS does not
+    reach); queue (>= H * W,) int64 scratch. 1.8 us per 16 x 16 BFS, against 2.8 testing
+    the bounds and corners per neighbour on a padded map.
+
+    It also extends the geodesic Voronoi split of the BFS run before it on the same view:
+    nearest, owner (H * W,) int32 hold the least distance so far and its agent; a cell this
+    BFS (agent j) reaches strictly closer becomes j's, so ties stay with the earlier agent.
+    """
+    for p in range(dist.shape[0]):
+        dist[p] = _UNREACHED
+        first[p] = 0
+    dist[start] = 0
+    if nearest[start] > 0:
+        nearest[start] = 0
+        owner[start] = j
     queue[0] = start
     head = 0
     tail = 1
     while head < tail:
         p = queue[head]
         head += 1
-        nd = dist_p[p] + 1
-        own = first_p[p]
-        for dr in range(-1, 2):
-            for dc in range(-1, 2):
-                if dr == 0 and dc == 0:
-                    continue
-                q = p + dr * wp + dc
-                if not tp[q]:
-                    continue
-                dq = dist_p[q]
-                if dq < nd:
-                    continue
-                if dr != 0 and dc != 0 and (not tp[p + dr * wp] or not tp[p + dc]):
-                    continue
-                bits = own if nd > 1 else (1 << act_of[dr + 1, dc + 1])
-                if dq == nd:
-                    first_p[q] |= bits
-                    continue
-                dist_p[q] = nd
-                first_p[q] = bits
-                queue[tail] = q
-                tail += 1
-    for r in range(h):
-        base = (r + 1) * wp + 1
-        for c in range(w):
-            dist[r, c] = dist_p[base + c]
-            first[r, c] = first_p[base + c]
+        nd = dist[p] + 1
+        own = first[p]
+        valid = moves[p]
+        for a in range(1, 9):
+            if not valid & (1 << a):
+                continue
+            q = p + offsets[a]
+            dq = dist[q]
+            if dq < nd:
+                continue
+            bits = own if nd > 1 else (1 << a)
+            if dq == nd:
+                first[q] |= bits
+                continue
+            dist[q] = nd
+            first[q] = bits
+            queue[tail] = q
+            tail += 1
+            if nd < nearest[q]:
+                nearest[q] = nd
+                owner[q] = j
+
+
+@njit(cache=True, nogil=True)
+def _bfs_moves(moves, offsets, sources, count, dist, queue):
+    """`kernels.bfs_plane` over the valid moves of `_move_bits`: steps from the nearest of
+    the flat cells sources[:count] to every cell, dist (H * W,) int32 in place; queue
+    (>= H * W,) int64 scratch."""
+    for p in range(dist.shape[0]):
+        dist[p] = _UNREACHED
+    for x in range(count):
+        dist[sources[x]] = 0
+        queue[x] = sources[x]
+    head = 0
+    tail = count
+    while head < tail:
+        p = queue[head]
+        head += 1
+        nd = dist[p] + 1
+        valid = moves[p]
+        for a in range(1, 9):
+            if valid & (1 << a):
+                q = p + offsets[a]
+                if dist[q] > nd:
+                    dist[q] = nd
+                    queue[tail] = q
+                    tail += 1
 
 
 @njit(cache=True, nogil=True)
@@ -251,7 +315,7 @@ def _fill(
     live,
     ks,
     deltas,
-    act_of,
+    valid_moves,
     mask,
     scalars,
     shared,
@@ -266,7 +330,7 @@ def _fill(
 
     known: (E, n, H, W) each agent's map of cells needing nothing more; needed, blocked,
     area: (E, H, W); pos: (E, n, 2); view_pos (E, n, n, 2) and view_live (E, n, n): agent
-    i's knowledge of agent q; live (E, n); ks (n,); deltas (9, 2); act_of (3, 3);
+    i's knowledge of agent q; live (E, n); ks (n,); deltas (9, 2); valid_moves `_VALID_MOVES`;
     mask (E, n, 9); scalars (E, n, 5); shared: every agent has the same view (no delay),
     so the map, the BFS and the assignment are computed once per environment; gusts
     (9, 2) the wind neighbours of each move, p_half half the wind probability and weight
@@ -277,6 +341,7 @@ def _fill(
     """
     e_len, n, h, w = known.shape
     cap = 4 * (h + w)
+    offsets = deltas[:, 0] * w + deltas[:, 1]
     # the scratch arrays are made once per slice of environments (one per thread) and
     # reused: for each environment every array below is written before it is read (the
     # integral image's row and column 0 stay 0)
@@ -300,8 +365,8 @@ def _fill(
         util_claim = np.empty(9, np.float64)
         queue = np.empty(h * w + 16, np.int64)
         tp = np.empty((h + 2) * (w + 2), np.bool_)
-        dist_p = np.empty((h + 2) * (w + 2), np.int32)
-        first_p = np.empty((h + 2) * (w + 2), np.int32)
+        moves = np.empty(h * w, np.int32)
+        nearest = np.empty(h * w, np.int32)
         count = np.empty((h, w), np.int32)
         weights = np.empty((h, w), np.int32)
         rdist = np.empty((h, w), np.float64)
@@ -353,23 +418,21 @@ def _fill(
                         if unseen[r, c]:
                             total += 1
                 # every agent's distances and optimal first moves; Voronoi owner of each cell
-                for r in range(h):
-                    for c in range(w):
-                        owner[r, c] = -1
+                owner_flat = owner.reshape(h * w)
+                for p in range(h * w):
+                    owner_flat[p] = -1
+                    nearest[p] = _UNREACHED
                 _pad_traversable(trav, tp)
+                _move_bits(tp, h, w, valid_moves, moves)
                 for j in range(n):
                     if team[j, 0] < 0:
                         continue
-                    _first_moves_padded(
-                        tp, h, w, team[j, 0], team[j, 1], act_of, dist_p, first_p, queue,
-                        d_ag[j], first[j],
+                    start = team[j, 0] * w + team[j, 1]
+                    dist_j = d_ag[j].reshape(h * w)
+                    first_j = first[j].reshape(h * w)
+                    _first_moves(
+                        moves, offsets, start, j, queue, dist_j, first_j, nearest, owner_flat
                     )
-                    for r in range(h):
-                        for c in range(w):
-                            if d_ag[j, r, c] < _UNREACHED and (
-                                owner[r, c] < 0 or d_ag[j, r, c] < d_ag[owner[r, c], r, c]
-                            ):
-                                owner[r, c] = j
                 # frontier's coordinated assignment (gain per step, greedy over the team, a
                 # chosen target claims its footprint grown by one cell), on this view
                 for j in range(n):
@@ -474,7 +537,7 @@ def _fill(
                                 if cand[r, c]:
                                     front[n_front] = r * w + c
                                     n_front += 1
-                        bfs_plane(trav, cand, d_all, queue)
+                        _bfs_moves(moves, offsets, front, n_front, d_all.reshape(h * w), queue)
                     _best_by_move(front, n_front, w, gain, d_ag[i], first[i], k, owner, i, util_own)
                     # the others' claims: unseen cells outside the footprints (grown by one)
                     # of the targets the assignment gave my teammates
@@ -610,7 +673,7 @@ def action_features(env, mask: np.ndarray | None = None) -> np.ndarray:
         live,
         env.sensor_k,
         DELTAS,
-        _ACT_OF,
+        _VALID_MOVES,
         mask,
         scalars,
         cfg.comm_delay == 0,

@@ -25,8 +25,8 @@ def bfs_plane(free: np.ndarray, sources: np.ndarray, dist: np.ndarray, queue: np
     8-connected unit moves, a diagonal only past two free orthogonal neighbours (no corner
     cutting). free, sources (H, W) bool (sources outside `free` still start); dist (H, W)
     int32 filled in place (BFS_UNREACHED where no source reaches); queue (>= H * W,)
-    int64 scratch. The one BFS of the project: the planners' batched BFS and the
-    per-action features run it."""
+    int64 scratch. The planners' batched BFS runs it; the per-action features run the
+    same search over precomputed move bit sets (`features._bfs_moves`, tested equal)."""
     h, w = free.shape
     head = 0
     tail = 0
