@@ -279,28 +279,38 @@ def _gain_weights(mask, h, w, bonus, integral, count, weights):
 
 
 @njit(cache=True, nogil=True)
-def _best_by_move(cells, count, w, gain, dist, first, k, owner, who, util):
-    """util[a] = max G(t) / (k^2 (V(t) + 1)) over the cells t of the list (flat indices,
-    the first `count` of cells) that action a starts a shortest path to (a = 0: the
-    agent's own cell); who >= 0 keeps only the cells whose owner (H, W) is who."""
-    util[:] = 0.0
+def _best_by_move(cells, count, h, w, gain, claim_integral, q, dist, first, k, owner, who, util):
+    """The utilities of agent `who`'s actions over the frontier cells t of the list (flat
+    indices, the first `count` of cells): util[0, a] = max G(t) / (k^2 (V(t) + 1)) over
+    the cells t that who owns (owner (H, W)) and that action a starts a shortest path to
+    (a = 0: the agent's own cell), util (2, 9); util[1] the same over every cell of the
+    list, G the window sum (q) of `_integral` claim_integral instead of gain (H, W).
+    One loop over the list for both."""
+    util[:, :] = 0.0
+    kk = k * k
     for x in range(count):
         cell = cells[x]
         r = cell // w
         c = cell - r * w
-        if who >= 0 and owner[r, c] != who:
+        d = dist[r, c]
+        if d >= _UNREACHED:
             continue
-        if dist[r, c] >= _UNREACHED or gain[r, c] <= 0:
-            continue
-        ratio = gain[r, c] / (k * k * (dist[r, c] + 1.0))
-        if dist[r, c] == 0:
-            if ratio > util[0]:
-                util[0] = ratio
+        g_own = gain[r, c] if owner[r, c] == who else 0
+        g_claim = _box_at(claim_integral, h, w, q, r, c)
+        # a ratio of 0 leaves the maxima as they are (they start at 0)
+        own = g_own / (kk * (d + 1.0)) if g_own > 0 else 0.0
+        claim = g_claim / (kk * (d + 1.0)) if g_claim > 0 else 0.0
+        if d == 0:
+            util[0, 0] = max(util[0, 0], own)
+            util[1, 0] = max(util[1, 0], claim)
             continue
         bits = first[r, c]
         for a in range(1, 9):
-            if bits & (1 << a) and ratio > util[a]:
-                util[a] = ratio
+            if bits & (1 << a):
+                if own > util[0, a]:
+                    util[0, a] = own
+                if claim > util[1, a]:
+                    util[1, a] = claim
 
 
 @njit(cache=True, nogil=True, parallel=True)
@@ -351,7 +361,6 @@ def _fill(
         unseen = np.empty((h, w), np.bool_)
         integral = np.zeros((h + 1, w + 1), np.int32)
         gain = np.empty((h, w), np.int32)
-        gain2 = np.empty((h, w), np.int32)
         src = np.empty((h, w), np.bool_)
         cand = np.empty((h, w), np.bool_)
         claimed = np.empty((h, w), np.bool_)
@@ -361,8 +370,7 @@ def _fill(
         g_base = np.empty((n, h, w), np.int32)
         first = np.empty((n, h, w), np.int32)
         owner = np.empty((h, w), np.int32)
-        util_own = np.empty(9, np.float64)
-        util_claim = np.empty(9, np.float64)
+        util = np.empty((2, 9), np.float64)
         queue = np.empty(h * w + 16, np.int64)
         tp = np.empty((h + 2) * (w + 2), np.bool_)
         moves = np.empty(h * w, np.int32)
@@ -538,7 +546,6 @@ def _fill(
                                     front[n_front] = r * w + c
                                     n_front += 1
                         _bfs_moves(moves, offsets, front, n_front, d_all.reshape(h * w), queue)
-                    _best_by_move(front, n_front, w, gain, d_ag[i], first[i], k, owner, i, util_own)
                     # the others' claims: unseen cells outside the footprints (grown by one)
                     # of the targets the assignment gave my teammates
                     for r in range(h):
@@ -556,14 +563,13 @@ def _fill(
                     for r in range(h):
                         for c in range(w):
                             src[r, c] = unseen[r, c] and not claimed[r, c]
-                    _integral(src, h, w, integral)
-                    for x in range(n_front):  # the unclaimed gains, at the frontier cells
-                        r = front[x] // w
-                        c = front[x] - r * w
-                        gain2[r, c] = _box_at(integral, h, w, q, r, c)
+                    _integral(src, h, w, integral)  # the unclaimed gains
+                    dist_i = d_ag[i]
                     _best_by_move(
-                        front, n_front, w, gain2, d_ag[i], first[i], k, owner, -1, util_claim
+                        front, n_front, h, w, gain, integral, q, dist_i, first[i], k, owner, i, util
                     )
+                    util_own = util[0]
+                    util_claim = util[1]
                     pr = pos[e, i, 0]
                     pc = pos[e, i, 1]
                     base_all = min(d_all[pr, pc], cap)
