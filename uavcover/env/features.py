@@ -228,19 +228,9 @@ def _bfs_moves(moves, offsets, sources, count, dist, queue):
 
 
 @njit(cache=True, nogil=True)
-def _integral(values, h, w, integral):
-    """integral (H + 1, W + 1): integral[r, c] = sum of values (H, W) over [0, r) x [0, c)
-    (row and column 0 stay 0)."""
-    for r in range(h):
-        run = 0
-        for c in range(w):
-            run += values[r, c]
-            integral[r + 1, c + 1] = integral[r, c + 1] + run
-
-
-@njit(cache=True, nogil=True)
 def _box_at(integral, h, w, q, r, c):
-    """The sum in the (2q+1)^2 window at (r, c), clipped to the grid, from `_integral`."""
+    """The sum in the (2q+1)^2 window at (r, c), clipped to the grid, from an integral
+    image (H + 1, W + 1): integral[r, c] = the sum over [0, r) x [0, c)."""
     r0 = max(r - q, 0)
     r1 = min(r + q + 1, h)
     c0 = max(c - q, 0)
@@ -249,43 +239,40 @@ def _box_at(integral, h, w, q, r, c):
 
 
 @njit(cache=True, nogil=True)
-def _box_gains(unseen_map, h, w, q, integral, gain):
-    """gain[r, c] = cells of unseen_map (H, W) bool in the (2q+1)^2 window at (r, c) (or
-    the sum of its weights, for an int map)."""
-    _integral(unseen_map, h, w, integral)
+def _unclaimed_integral(unseen, claimed, h, w, integral):
+    """integral (H + 1, W + 1): the integral image of the unseen (H, W) cells that are not
+    claimed (H, W) (row and column 0 stay 0)."""
     for r in range(h):
+        run = 0
         for c in range(w):
-            gain[r, c] = _box_at(integral, h, w, q, r, c)
+            if unseen[r, c] and not claimed[r, c]:
+                run += 1
+            integral[r + 1, c + 1] = integral[r, c + 1] + run
 
 
 @njit(cache=True, nogil=True)
-def _gain_weights(mask, h, w, bonus, integral, count, weights):
-    """weights (H, W) int32 = `env.isolation.gain_weights` of mask (H, W) bool: 1 per
-    cell of mask, 1 + bonus where at most ISOLATION_MAX mask cells lie in its window."""
-    if bonus == 0:  # under wind or for a crowded team: no window sums to count
-        for r in range(h):
-            for c in range(w):
-                weights[r, c] = 1 if mask[r, c] else 0
-        return
-    _box_gains(mask, h, w, ISOLATION_WINDOW // 2, integral, count)
+def _weights_integral(unseen, claimed, counts, h, w, bonus, integral):
+    """integral (H + 1, W + 1): the integral image of `env.isolation.gain_weights` of the
+    mask unseen and not claimed (H, W) bool: 1 per cell of the mask, 1 + bonus where at
+    most ISOLATION_MAX mask cells lie in its window; counts: the mask's own integral
+    image (`_unclaimed_integral`), from which the windows' counts are read."""
+    qi = ISOLATION_WINDOW // 2
     for r in range(h):
+        run = 0
         for c in range(w):
-            if not mask[r, c]:
-                weights[r, c] = 0
-            elif count[r, c] <= ISOLATION_MAX:
-                weights[r, c] = 1 + bonus
-            else:
-                weights[r, c] = 1
+            if unseen[r, c] and not claimed[r, c]:
+                run += 1 + bonus if _box_at(counts, h, w, qi, r, c) <= ISOLATION_MAX else 1
+            integral[r + 1, c + 1] = integral[r, c + 1] + run
 
 
 @njit(cache=True, nogil=True)
-def _best_by_move(cells, count, h, w, gain, claim_integral, q, dist, first, k, owner, who, util):
+def _best_by_move(cells, gains, count, h, w, claim_integral, q, dist, first, k, owner, who, util):
     """The utilities of agent `who`'s actions over the frontier cells t of the list (flat
-    indices, the first `count` of cells): util[0, a] = max G(t) / (k^2 (V(t) + 1)) over
-    the cells t that who owns (owner (H, W)) and that action a starts a shortest path to
-    (a = 0: the agent's own cell), util (2, 9); util[1] the same over every cell of the
-    list, G the window sum (q) of `_integral` claim_integral instead of gain (H, W).
-    One loop over the list for both."""
+    indices and their gains G, the first `count` of cells and gains): util[0, a] = max
+    G(t) / (k^2 (V(t) + 1)) over the cells t that who owns (owner (H, W)) and that action
+    a starts a shortest path to (a = 0: the agent's own cell), util (2, 9); util[1] the
+    same over every cell of the list, G the window sum (q) of the integral image
+    claim_integral instead. One loop over the list for both."""
     util[:, :] = 0.0
     kk = k * k
     for x in range(count):
@@ -295,7 +282,7 @@ def _best_by_move(cells, count, h, w, gain, claim_integral, q, dist, first, k, o
         d = dist[r, c]
         if d >= _UNREACHED:
             continue
-        g_own = gain[r, c] if owner[r, c] == who else 0
+        g_own = gains[x] if owner[r, c] == who else 0
         g_claim = _box_at(claim_integral, h, w, q, r, c)
         # a ratio of 0 leaves the maxima as they are (they start at 0)
         own = g_own / (kk * (d + 1.0)) if g_own > 0 else 0.0
@@ -354,20 +341,18 @@ def _fill(
     offsets = deltas[:, 0] * w + deltas[:, 1]
     # the scratch arrays are made once per slice of environments (one per thread) and
     # reused: for each environment every array below is written before it is read (the
-    # integral image's row and column 0 stay 0)
+    # integral images' row and column 0 stay 0)
     for chunk in prange(chunks):
         trav = np.empty((h, w), np.bool_)
         kn = np.empty((h, w), np.bool_)
         unseen = np.empty((h, w), np.bool_)
-        integral = np.zeros((h + 1, w + 1), np.int32)
-        gain = np.empty((h, w), np.int32)
-        src = np.empty((h, w), np.bool_)
-        cand = np.empty((h, w), np.bool_)
+        unseen_int = np.zeros((h + 1, w + 1), np.int32)
+        unclaimed_int = np.zeros((h + 1, w + 1), np.int32)
+        weight_int = np.zeros((h + 1, w + 1), np.int32)
         claimed = np.empty((h, w), np.bool_)
         taken = np.empty((h, w), np.bool_)
         d_all = np.empty((h, w), np.int32)
         d_ag = np.empty((n, h, w), np.int32)
-        g_base = np.empty((n, h, w), np.int32)
         first = np.empty((n, h, w), np.int32)
         owner = np.empty((h, w), np.int32)
         util = np.empty((2, 9), np.float64)
@@ -375,8 +360,6 @@ def _fill(
         tp = np.empty((h + 2) * (w + 2), np.bool_)
         moves = np.empty(h * w, np.int32)
         nearest = np.empty(h * w, np.int32)
-        count = np.empty((h, w), np.int32)
-        weights = np.empty((h, w), np.int32)
         rdist = np.empty((h, w), np.float64)
         settled = np.empty((h, w), np.bool_)
         move_cost = np.empty(9, np.float64)
@@ -384,9 +367,18 @@ def _fill(
         target = np.empty((n, 2), np.int64)
         todo = np.empty(n, np.bool_)
         kfirst = np.empty(n, np.int64)
+        size_cells = np.empty((n, h * w), np.int64)
+        size_gain = np.empty((n, h * w), np.int32)
+        size_count = np.empty(n, np.int64)
         cands = np.empty((n, h * w), np.int64)
+        cand_gain = np.empty((n, h * w), np.int32)
         ncand = np.empty(n, np.int64)
-        front = np.empty(h * w, np.int64)
+        known_front = np.empty(h * w, np.int64)
+        known_gain = np.empty(h * w, np.int32)
+        any_front = np.empty(h * w, np.int64)
+        any_gain = np.empty(h * w, np.int32)
+        front = known_front
+        front_gain = known_gain
         n_front = 0
         for e in range(chunk * e_len // chunks, (chunk + 1) * e_len // chunks):
             views = 1 if shared else n
@@ -405,12 +397,20 @@ def _fill(
                     else:
                         team[j, 0] = -1
                         team[j, 1] = -1
-                # the viewer's map: unknown cells are assumed free
+                # the viewer's map (unknown cells are assumed free), its unseen cells' count
+                # and integral image
+                total = 0
                 for r in range(h):
+                    run = 0
                     for c in range(w):
-                        kn[r, c] = known[e, viewer, r, c] or not needed[e, r, c]
-                        unseen[r, c] = not kn[r, c]
-                        trav[r, c] = not (blocked[e, r, c] and (kn[r, c] or not area[e, r, c]))
+                        kn_rc = known[e, viewer, r, c] or not needed[e, r, c]
+                        kn[r, c] = kn_rc
+                        unseen[r, c] = not kn_rc
+                        trav[r, c] = not (blocked[e, r, c] and (kn_rc or not area[e, r, c]))
+                        if not kn_rc:
+                            run += 1
+                        unseen_int[r + 1, c + 1] = unseen_int[r, c + 1] + run
+                    total += run
                 for j in range(n):  # obstacles next to an active agent are known (its mask)
                     if team[j, 0] < 0:
                         continue
@@ -420,11 +420,6 @@ def _fill(
                             cc = team[j, 1] + dc
                             if 0 <= rr < h and 0 <= cc < w and blocked[e, rr, cc]:
                                 trav[rr, cc] = False
-                total = 0
-                for r in range(h):
-                    for c in range(w):
-                        if unseen[r, c]:
-                            total += 1
                 # every agent's distances and optimal first moves; Voronoi owner of each cell
                 owner_flat = owner.reshape(h * w)
                 for p in range(h * w):
@@ -449,9 +444,16 @@ def _fill(
                     todo[j] = team[j, 0] >= 0
                 claimed[:, :] = False
                 taken[:, :] = False
-                # per agent the gain of its sensor size, before and after this round's claims
-                # (agents of one size share them: computed once per size, kept at the
-                # index of the size's first agent, kfirst)
+                # the gain weights (`env.isolation`: isolated cells count more) before any
+                # claim, as an integral image iw
+                iw = unseen_int
+                if bonus[e] != 0:
+                    _weights_integral(unseen, claimed, unseen_int, h, w, bonus[e], weight_int)
+                    iw = weight_int
+                # the candidate targets of each sensor size, in row-major order with their
+                # gains before any claim: traversable known cells whose footprint gains
+                # something (agents of one size share them: kept at the index of the size's
+                # first agent, kfirst)
                 for j in range(n):
                     kfirst[j] = j
                     for j2 in range(j):
@@ -459,32 +461,48 @@ def _fill(
                             kfirst[j] = j2
                             break
                     if kfirst[j] == j:
-                        if j == 0:  # the isolated cells count more (`env.isolation`)
-                            _gain_weights(unseen, h, w, bonus[e], integral, count, weights)
-                        _box_gains(weights, h, w, ks[j] // 2, integral, g_base[j])
-                # each agent's candidate targets, in row-major order: the scan of every
-                # round goes over them only
+                        qj = ks[j] // 2
+                        m = 0
+                        for r in range(h):
+                            for c in range(w):
+                                if trav[r, c] and kn[r, c]:
+                                    g = _box_at(iw, h, w, qj, r, c)
+                                    if g > 0:
+                                        size_cells[j, m] = r * w + c
+                                        size_gain[j, m] = g
+                                        m += 1
+                        size_count[j] = m
+                # each agent's: those it reaches; the scan of every round goes over them only
                 for j in range(n):
                     ncand[j] = 0
                     if not todo[j]:
                         continue
-                    gj = g_base[kfirst[j]]
-                    dj = d_ag[j]
-                    for r in range(h):
-                        for c in range(w):
-                            if trav[r, c] and dj[r, c] < _UNREACHED and gj[r, c] > 0 and kn[r, c]:
-                                cands[j, ncand[j]] = r * w + c
-                                ncand[j] += 1
+                    sj = kfirst[j]
+                    dj = d_ag[j].reshape(h * w)
+                    for x in range(size_count[sj]):
+                        cell = size_cells[sj, x]
+                        if dj[cell] < _UNREACHED:
+                            cands[j, ncand[j]] = cell
+                            cand_gain[j, ncand[j]] = size_gain[sj, x]
+                            ncand[j] += 1
                 for _round in range(n):
-                    # before the first choice nothing is claimed: the gains are g_base;
-                    # after it, the gains of the unclaimed cells, by window sums at the
-                    # candidates only
+                    # before the first choice nothing is claimed: the gains are the
+                    # candidates' own; after it, the gains of the unclaimed cells, by window
+                    # sums at the candidates only (once somebody is left to choose)
                     if _round > 0:
-                        for r in range(h):
-                            for c in range(w):
-                                src[r, c] = unseen[r, c] and not claimed[r, c]
-                        _gain_weights(src, h, w, bonus[e], integral, count, weights)
-                        _integral(weights, h, w, integral)
+                        left = False
+                        for j in range(n):
+                            if todo[j]:
+                                left = True
+                        if not left:
+                            break
+                        _unclaimed_integral(unseen, claimed, h, w, unclaimed_int)
+                        iw = unclaimed_int
+                        if bonus[e] != 0:
+                            _weights_integral(
+                                unseen, claimed, unclaimed_int, h, w, bonus[e], weight_int
+                            )
+                            iw = weight_int
                     best_s = -np.inf
                     best_j = -1
                     best_r = 0
@@ -492,7 +510,6 @@ def _fill(
                     for j in range(n):
                         if not todo[j]:
                             continue
-                        gj = g_base[kfirst[j]]
                         dj = d_ag[j]
                         qj = ks[j] // 2
                         for x in range(ncand[j]):
@@ -501,11 +518,9 @@ def _fill(
                             c = cell - r * w
                             if taken[r, c]:
                                 continue
-                            g2 = _box_at(integral, h, w, qj, r, c) if _round > 0 else gj[r, c]
-                            if g2 > 0:
-                                sc = g2 / (dj[r, c] + 1.0)
-                            else:
-                                sc = -1e6 + gj[r, c] - dj[r, c]
+                            gj = cand_gain[j, x]
+                            g2 = _box_at(iw, h, w, qj, r, c) if _round > 0 else gj
+                            sc = g2 / (dj[r, c] + 1.0) if g2 > 0 else -1e6 + gj - dj[r, c]
                             if sc > best_s:
                                 best_s = sc
                                 best_j = j
@@ -527,24 +542,29 @@ def _fill(
                         continue
                     k = ks[i]
                     q = k // 2
-                    if k != last_k:  # gains and the nearest-frontier field depend on k only
+                    if k != last_k:  # the frontier and its distance field depend on k only
                         last_k = k
-                        _box_gains(unseen, h, w, q, integral, gain)
-                        any_known = False
+                        # the reachable traversable cells whose footprint gains something, and
+                        # their gains: the frontier is the known ones, unless none sees anything
+                        n_known = 0
+                        n_any = 0
                         for r in range(h):
                             for c in range(w):
-                                cand[r, c] = trav[r, c] and gain[r, c] > 0 and owner[r, c] >= 0
-                                if cand[r, c] and kn[r, c]:
-                                    any_known = True
-                        n_front = 0
-                        for r in range(h):
-                            for c in range(w):
-                                # frontier cells are known ones, unless none sees anything
-                                if any_known and not kn[r, c]:
-                                    cand[r, c] = False
-                                if cand[r, c]:
-                                    front[n_front] = r * w + c
-                                    n_front += 1
+                                if not trav[r, c] or owner[r, c] < 0:
+                                    continue
+                                g = _box_at(unseen_int, h, w, q, r, c)
+                                if g <= 0:
+                                    continue
+                                any_front[n_any] = r * w + c
+                                any_gain[n_any] = g
+                                n_any += 1
+                                if kn[r, c]:
+                                    known_front[n_known] = r * w + c
+                                    known_gain[n_known] = g
+                                    n_known += 1
+                        front = known_front if n_known > 0 else any_front
+                        front_gain = known_gain if n_known > 0 else any_gain
+                        n_front = n_known if n_known > 0 else n_any
                         _bfs_moves(moves, offsets, front, n_front, d_all.reshape(h * w), queue)
                     # the others' claims: unseen cells outside the footprints (grown by one)
                     # of the targets the assignment gave my teammates
@@ -560,13 +580,21 @@ def _fill(
                         for r in range(max(tr - reach, 0), min(tr + reach + 1, h)):
                             for c in range(max(tc - reach, 0), min(tc + reach + 1, w)):
                                 claimed[r, c] = True
-                    for r in range(h):
-                        for c in range(w):
-                            src[r, c] = unseen[r, c] and not claimed[r, c]
-                    _integral(src, h, w, integral)  # the unclaimed gains
-                    dist_i = d_ag[i]
+                    _unclaimed_integral(unseen, claimed, h, w, unclaimed_int)
                     _best_by_move(
-                        front, n_front, h, w, gain, integral, q, dist_i, first[i], k, owner, i, util
+                        front,
+                        front_gain,
+                        n_front,
+                        h,
+                        w,
+                        unclaimed_int,
+                        q,
+                        d_ag[i],
+                        first[i],
+                        k,
+                        owner,
+                        i,
+                        util,
                     )
                     util_own = util[0]
                     util_claim = util[1]
@@ -613,7 +641,7 @@ def _fill(
                         if r < 0 or r >= h or c < 0 or c >= w:
                             continue
                         f = out[e, i, a]
-                        f[0] = gain[r, c] / (k * k)
+                        f[0] = _box_at(unseen_int, h, w, q, r, c) / (k * k)
                         da = min(d_all[r, c], cap)
                         f[1] = max(-1.0, min(1.0, da - base_all))
                         f[2] = util_own[a]
