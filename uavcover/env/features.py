@@ -59,6 +59,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 from numba import njit, prange
+from numba.cpython.unsafe.numbers import trailing_zeros
 
 from uavcover.env.actions import DELTAS, WIND_NEIGHBOURS, WIND_RISK_WEIGHT
 from uavcover.env.belief import believed_positions
@@ -292,12 +293,13 @@ def _best_by_move(cells, gains, count, h, w, claim_integral, q, dist, first, k, 
             util[1, 0] = max(util[1, 0], claim)
             continue
         bits = first[r, c]
-        for a in range(1, 9):
-            if bits & (1 << a):
-                if own > util[0, a]:
-                    util[0, a] = own
-                if claim > util[1, a]:
-                    util[1, a] = claim
+        while bits:  # over the set bits only
+            a = trailing_zeros(bits)
+            bits &= bits - 1
+            if own > util[0, a]:
+                util[0, a] = own
+            if claim > util[1, a]:
+                util[1, a] = claim
 
 
 @njit(cache=True, nogil=True, parallel=True)
