@@ -175,9 +175,16 @@ def test_first_moves_bfs_matches_a_plain_bfs(shape: tuple[int, int]) -> None:
 
 
 def test_frontier_bfs_over_move_bits_is_bfs_plane() -> None:
-    """`_bfs_moves` (multi-source, over the valid-move bit sets) is `kernels.bfs_plane`."""
+    """`_bfs_moves` (multi-source, over the valid-move bit sets) is `kernels.bfs_plane`,
+    and where it stops early, on the cells it had to reach."""
     from uavcover.env.actions import DELTAS
-    from uavcover.env.features import _VALID_MOVES, _bfs_moves, _move_bits, _pad_traversable
+    from uavcover.env.features import (
+        _UNREACHED,
+        _VALID_MOVES,
+        _bfs_moves,
+        _move_bits,
+        _pad_traversable,
+    )
     from uavcover.env.kernels import bfs_plane
 
     rng = np.random.default_rng(5)
@@ -192,6 +199,11 @@ def test_frontier_bfs_over_move_bits_is_bfs_plane() -> None:
             _pad_traversable(trav, tp)
             _move_bits(tp, h, w, _VALID_MOVES, moves)
             cells = np.flatnonzero(sources)
-            _bfs_moves(moves, DELTAS[:, 0] * w + DELTAS[:, 1], cells, len(cells), dist, queue)
+            offsets = DELTAS[:, 0] * w + DELTAS[:, 1]
+            none = np.zeros(h * w, bool)
+            _bfs_moves(moves, offsets, cells, len(cells), dist, queue, none, -1)
             bfs_plane(trav, sources, ref, queue)
             np.testing.assert_array_equal(dist.reshape(h, w), ref)
+            need = (rng.random(h * w) < 0.1) & (ref.ravel() < _UNREACHED)
+            _bfs_moves(moves, offsets, cells, len(cells), dist, queue, need, int(need.sum()))
+            np.testing.assert_array_equal(dist[need], ref.ravel()[need])

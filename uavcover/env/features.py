@@ -203,18 +203,23 @@ def _first_moves(moves, offsets, start, j, queue, dist, first, nearest, owner):
 
 
 @njit(cache=True, nogil=True)
-def _bfs_moves(moves, offsets, sources, count, dist, queue):
+def _bfs_moves(moves, offsets, sources, count, dist, queue, need, n_need):
     """`kernels.bfs_plane` over the valid moves of `_move_bits`: steps from the nearest of
     the flat cells sources[:count] to every cell, dist (H * W,) int32 in place; queue
-    (>= H * W,) int64 scratch."""
+    (>= H * W,) int64 scratch. It stops once it has reached the n_need cells of need
+    (H * W,) bool (a cell's distance is final when reached), leaving the cells beyond
+    them _UNREACHED or partial; n_need < 0: to the end."""
+    left = n_need
     for p in range(dist.shape[0]):
         dist[p] = _UNREACHED
     for x in range(count):
         dist[sources[x]] = 0
         queue[x] = sources[x]
+        if need[sources[x]]:
+            left -= 1
     head = 0
     tail = count
-    while head < tail:
+    while head < tail and left != 0:
         p = queue[head]
         head += 1
         nd = dist[p] + 1
@@ -226,6 +231,21 @@ def _bfs_moves(moves, offsets, sources, count, dist, queue):
                     dist[q] = nd
                     queue[tail] = q
                     tail += 1
+                    if need[q]:
+                        left -= 1
+
+
+@njit(cache=True, nogil=True)
+def _mark_block(need, trav, h, w, r0, c0, value):
+    """Sets need (H * W,) bool to value on the traversable cells (trav (H, W)) of the
+    3 x 3 block at (r0, c0), clipped to the grid; returns how many cells changed."""
+    changed = 0
+    for r in range(max(r0 - 1, 0), min(r0 + 2, h)):
+        for c in range(max(c0 - 1, 0), min(c0 + 2, w)):
+            if trav[r, c] and need[r * w + c] != value:
+                need[r * w + c] = value
+                changed += 1
+    return changed
 
 
 @njit(cache=True, nogil=True)
@@ -362,6 +382,7 @@ def _fill(
         tp = np.empty((h + 2) * (w + 2), np.bool_)
         moves = np.empty(h * w, np.int32)
         nearest = np.empty(h * w, np.int32)
+        need = np.zeros(h * w, np.bool_)
         rdist = np.empty((h, w), np.float64)
         settled = np.empty((h, w), np.bool_)
         move_cost = np.empty(9, np.float64)
@@ -567,7 +588,25 @@ def _fill(
                         front = known_front if n_known > 0 else any_front
                         front_gain = known_gain if n_known > 0 else any_gain
                         n_front = n_known if n_known > 0 else n_any
-                        _bfs_moves(moves, offsets, front, n_front, d_all.reshape(h * w), queue)
+                        # the field is read on the 3 x 3 blocks of this agent and of the next
+                        # ones of its size (until the size changes), on the cells the agents
+                        # can move to (traversable): the BFS stops once it has reached them
+                        # (need is all False between the searches)
+                        n_need = 0
+                        last = i
+                        for i2 in range(i, n):
+                            if not live[e, i2] or not (shared or i2 == v):
+                                continue
+                            if ks[i2] != k:
+                                break
+                            r2 = pos[e, i2, 0]
+                            c2 = pos[e, i2, 1]
+                            n_need += _mark_block(need, trav, h, w, r2, c2, True)
+                            last = i2
+                        d_all_flat = d_all.reshape(h * w)
+                        _bfs_moves(moves, offsets, front, n_front, d_all_flat, queue, need, n_need)
+                        for i2 in range(i, last + 1):
+                            _mark_block(need, trav, h, w, pos[e, i2, 0], pos[e, i2, 1], False)
                     # the others' claims: unseen cells outside the footprints (grown by one)
                     # of the targets the assignment gave my teammates
                     for r in range(h):
