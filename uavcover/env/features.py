@@ -138,7 +138,7 @@ def _move_bits(tp, h, w, valid_moves, moves):
     env's moves; (r, c) itself may be blocked). valid_moves: `_VALID_MOVES`. Computed
     once per view, it spares every BFS of the view the bounds and corner tests. The
     moves are the compile-time tuples _DR, _DC, and the table look-up is a loop of its
-    own, so that the gathering loop vectorizes (0.95 against 2.8 us on 16 x 16)."""
+    own, so that the gathering loop vectorizes (0.95 against 2.8 us on one 16 x 16 map)."""
     wp = w + 2
     for r in range(h):
         base = (r + 1) * wp + 1
@@ -159,8 +159,11 @@ def _first_moves(moves, offsets, start, j, queue, dist, first, nearest, owner):
     shortest path to it: bit a of first[p] is set iff moving by action a is optimal for
     reaching p. offsets (9,): the flat index step of each action (d_row * W + d_col);
     dist, first (H * W,) int32 filled in place (_UNREACHED, 0 where the BFS does not
-    reach); queue (>= H * W,) int64 scratch. 1.8 us per 16 x 16 BFS, against 2.8 testing
-    the bounds and corners per neighbour on a padded map.
+    reach); queue (>= H * W,) int64 scratch. On the default task's maps 5.5 us a BFS with
+    its share of `_move_bits` and the Voronoi split, against 6.8 testing the bounds and
+    corners per neighbour on a padded map and copying out (its branches on the neighbours'
+    distances, which no predictor guesses, are most of the rest; branch-free forms of
+    them were slower).
 
     It also extends the geodesic Voronoi split of the BFS run before it on the same view:
     nearest, owner (H * W,) int32 hold the least distance so far and its agent; a cell this
