@@ -429,12 +429,12 @@ def _fill(
                 for r in range(h):
                     run = 0
                     for c in range(w):
-                        kn_rc = known[e, viewer, r, c] or not needed[e, r, c]
+                        # bitwise, not short-circuit: no branches on the map's cells
+                        kn_rc = known[e, viewer, r, c] | (not needed[e, r, c])
                         kn[r, c] = kn_rc
                         unseen[r, c] = not kn_rc
-                        trav[r, c] = not (blocked[e, r, c] and (kn_rc or not area[e, r, c]))
-                        if not kn_rc:
-                            run += 1
+                        trav[r, c] = not (blocked[e, r, c] & (kn_rc | (not area[e, r, c])))
+                        run += not kn_rc
                         unseen_int[r + 1, c + 1] = unseen_int[r, c + 1] + run
                     total += run
                 for j in range(n):  # obstacles next to an active agent are known (its mask)
