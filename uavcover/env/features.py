@@ -366,7 +366,7 @@ def _fill(
     offsets = deltas[:, 0] * w + deltas[:, 1]
     # the scratch arrays are made once per slice of environments (one per thread) and
     # reused: for each environment every array below is written before it is read (the
-    # integral images' row and column 0 stay 0)
+    # integral images' row and column 0 stay 0, and need is all False between searches)
     for chunk in prange(chunks):
         trav = np.empty((h, w), np.bool_)
         kn = np.empty((h, w), np.bool_)
