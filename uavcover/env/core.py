@@ -310,17 +310,20 @@ class CoverageEnv:
         """(E, H, W) bool: cells that cannot be entered (obstacles and cells outside the area)."""
         return (self._grid() & BLOCKED).astype(bool)
 
-    def knowledge_map(self) -> np.ndarray:
+    def knowledge_map(self, shared: bool = False) -> np.ndarray:
         """(E, n, H, W) bool: what each agent knows needs nothing more (its visit history).
 
         Without communication delay every agent knows the team's coverage; with delay d it
-        knows its own sensing plus the team's coverage of d steps ago.
+        knows its own sensing plus the team's coverage of d steps ago. shared: without
+        delay, the one map every agent shares, (E, 1, H, W), instead of n copies of it.
         """
         e, n = self.num_envs, self.n
         if self.config.comm_delay > 0:
             know = self.know.reshape(e * n, self.hp, self.wp)[self._interior]
             return know.reshape(e, n, self.h, self.w).copy()
         done = (self._grid() & COVERAGE_BITS) != UNSEEN
+        if shared:
+            return done[:, None]
         return np.broadcast_to(done[:, None], (e, n, self.h, self.w)).copy()
 
     def coverage(self) -> np.ndarray:

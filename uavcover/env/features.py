@@ -350,18 +350,19 @@ def _fill(
 ):
     """The features of every live agent of every environment (see the module docstring).
 
-    known: (E, n, H, W) each agent's map of cells needing nothing more; needed, blocked,
-    area: (E, H, W); pos: (E, n, 2); view_pos (E, n, n, 2) and view_live (E, n, n): agent
-    i's knowledge of agent q; live (E, n); ks (n,); deltas (9, 2); valid_moves `_VALID_MOVES`;
-    mask (E, n, 9); scalars (E, n, 5); shared: every agent has the same view (no delay),
-    so the map, the BFS and the assignment are computed once per environment; gusts
-    (9, 2) the wind neighbours of each move, p_half half the wind probability and weight
-    the price of a gust collision (steps per unit probability); bonus (E,) the
-    assignment's extra count of an isolated cell (`env.isolation`); chunks: how many
-    slices the environments are split into (one per thread); out (E, n, 9, F) float32,
-    zeroed by the caller.
+    known: (E, n, H, W) each agent's map of cells needing nothing more (shared: (E, 1, H,
+    W), the team's); needed, blocked, area: (E, H, W); pos: (E, n, 2); view_pos (E, n, n, 2)
+    and view_live (E, n, n): agent i's knowledge of agent q; live (E, n); ks (n,); deltas
+    (9, 2); valid_moves `_VALID_MOVES`; mask (E, n, 9); scalars (E, n, 5); shared: every
+    agent has the same view (no delay), so the map, the BFS and the assignment are computed
+    once per environment; gusts (9, 2) the wind neighbours of each move, p_half half the
+    wind probability and weight the price of a gust collision (steps per unit probability);
+    bonus (E,) the assignment's extra count of an isolated cell (`env.isolation`); chunks:
+    how many slices the environments are split into (one per thread); out (E, n, 9, F)
+    float32, zeroed by the caller.
     """
-    e_len, n, h, w = known.shape
+    e_len, _, h, w = known.shape
+    n = pos.shape[1]
     cap = 4 * (h + w)
     offsets = deltas[:, 0] * w + deltas[:, 1]
     # the scratch arrays are made once per slice of environments (one per thread) and
@@ -704,6 +705,12 @@ def _fill(
                                 if dd < cheb:
                                     cheb = dd
                         f[8] = max(0.0, 1.0 - cheb / k)
+                        if a != 0:  # the share of the two gust turns that are invalid
+                            bad = 0.0
+                            for g in range(2):
+                                if not mask[e, i, gusts[a, g]]:
+                                    bad += 1.0
+                            f[9] = 0.5 * bad
                         f[10] = 1.0 if a == 0 else 0.0
                         f[11] = total / max(1.0, scalars[e, i, 0])
                         for s in range(1, 5):
@@ -719,7 +726,7 @@ def action_features(env, mask: np.ndarray | None = None) -> np.ndarray:
     """
     cfg = env.config
     e, n = env.num_envs, env.n
-    known = env.knowledge_map()
+    known = env.knowledge_map(shared=True)  # no delay: (E, 1, H, W), the kernel's view 0
     needed = env.needed_map()
     blocked = env.blocked_map()
     area = env.instances.area
@@ -762,11 +769,4 @@ def action_features(env, mask: np.ndarray | None = None) -> np.ndarray:
         max(1, min(e, numba.get_num_threads())),
         out,
     )
-    # wind risk: the share of the move's two gust directions that are invalid moves
-    bad = ~mask
-    risk = 0.5 * (
-        bad[:, :, WIND_NEIGHBOURS[:, 0]].astype(np.float32) + bad[:, :, WIND_NEIGHBOURS[:, 1]]
-    )
-    risk[..., 0] = 0.0
-    out[..., 9] = np.where(mask, risk, 0.0)
     return out
