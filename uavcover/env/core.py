@@ -167,7 +167,7 @@ class CoverageEnv:
         self.active[:] = True
         self.done[:] = False
         self.occ[:] = False
-        np.put_along_axis(self.occ, self.flat, True, axis=1)
+        self._occupy(self.active, True)
         self.last_action[:] = 0
         self.t = 0
         self._schedule_drops()
