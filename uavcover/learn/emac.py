@@ -173,7 +173,7 @@ class EmacConfig(ActorCriticSettings):
             minibatches=8,
             overlap=True,
             # a 32-wide embedding and head: on held-out seeds 5000-5099 seeds 0-2 reach
-            # 12.77, 12.81, 12.79 (64 wide: 12.69, 12.78, 12.81), and the head over every
+            # 12.79, 12.77, 12.76 (64 wide: 12.69, 12.78, 12.81), and the head over every
             # agent and action costs half (docs/learning.md, throughput); the shipped
             # policies are 64 wide (their checkpoints say so)
             embed_dim=32,
