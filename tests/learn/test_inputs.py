@@ -8,7 +8,7 @@ import pytest
 from uavcover.env import CoverageEnv
 from uavcover.env.config import TaskConfig
 from uavcover.env.observe import adaptive_bins
-from uavcover.learn.inputs import HOME_STATE, pooled_state
+from uavcover.learn.inputs import pooled_state
 
 
 @pytest.mark.parametrize("size", [(16, 16), (12, 20), (37, 9)])
@@ -41,18 +41,3 @@ def test_pooled_state_is_the_mean_of_each_bin(size: tuple[int, int]) -> None:
     np.testing.assert_allclose(got[:, -1], env.active.sum(axis=1) / env.n)
     rows = np.array([3, 0])  # only some environments, in the order asked
     np.testing.assert_array_equal(pooled_state(env, rows=rows), got[rows])
-
-
-def test_pooled_state_with_the_way_home_appends_its_weight_and_the_longest_way() -> None:
-    task = TaskConfig(size=12, agents=2, sensors=(3, 5), return_weight=1.0)
-    env = CoverageEnv(task, 3)
-    env.reset(2)
-    for _ in range(4):
-        env.step(np.full((3, 2), 3))  # east
-    plain = pooled_state(env)
-    got = pooled_state(env, home=True)
-    assert got.shape == (3, 3 * 64 + 3 + HOME_STATE)
-    np.testing.assert_array_equal(got[:, : plain.shape[1]], plain)
-    np.testing.assert_allclose(got[:, -2], 1.0)
-    np.testing.assert_allclose(got[:, -1], env.way_home() / 24)
-    assert (got[:, -1] > 0).all()

@@ -4,15 +4,7 @@ and embeddings compute what they are documented to compute."""
 import torch
 
 from uavcover.learn.inputs import NEG_INF
-from uavcover.learn.networks import (
-    _DIRECT_SCALE,
-    EmacActor,
-    Tanh,
-    choose_actions,
-    load_widened,
-    mlp,
-    tanh,
-)
+from uavcover.learn.networks import _DIRECT_SCALE, EmacActor, Tanh, choose_actions, mlp, tanh
 
 
 def test_tanh_matches_torch_forward_and_gradient() -> None:
@@ -80,21 +72,3 @@ def test_sampled_actions_follow_the_softmax_and_never_a_masked_one() -> None:
     assert torch.allclose(logp, torch.log_softmax(logits, -1)[a])
     greedy, _ = choose_actions(batch[:3], True, gen)
     assert (greedy == 3).all()
-
-
-def test_a_narrower_actor_loads_widened_and_acts_as_it_did() -> None:
-    """`load_widened`: an actor trained on the first F features, loaded into one that reads
-    F + 3 (the way home's), gives the same logits whatever the new columns hold, until
-    training moves their weights."""
-    torch.manual_seed(5)
-    old = EmacActor({5: 40}, 16, 24, action_features=6)
-    for p in old.parameters():
-        torch.nn.init.normal_(p, std=0.4)
-    new = EmacActor({5: 40}, 16, 24, action_features=9)
-    load_widened(new, old.state_dict())
-    x = torch.rand(4, 2, 40)
-    feats = torch.rand(4, 2, 9, 9)
-    want = old.logits(old.embed_one(5, x), None, feats[..., :6])
-    got = new.logits(new.embed_one(5, x), None, feats)
-    assert (got - want).abs().max() < 1e-5
-    assert new.from_features.weight[:, 6:].abs().max() == 0

@@ -49,15 +49,3 @@ def test_draws_follow_the_seed_and_every_draw_can_be_played() -> None:
         env.reset(i)
         assert (env.needed_total > 0).all()
     assert 10 < kinds_with_starts < 50  # about half the batches launch from one edge
-
-
-def test_return_share_draws_tasks_that_count_the_way_home() -> None:
-    rewards = RewardWeights(step_cost=0.05)
-    none = [draw_task(np.random.default_rng(3), rewards).task for _ in range(3)]
-    assert all(t.return_weight == 0.0 for t in none)
-    rng = np.random.default_rng(3)
-    every = [draw_task(rng, rewards, return_share=1.0).task for _ in range(10)]
-    assert all(t.return_weight == 1.0 for t in every)
-    rng = np.random.default_rng(4)
-    half = [draw_task(rng, rewards, return_share=0.5).task.return_weight for _ in range(60)]
-    assert 10 < sum(half) < 50

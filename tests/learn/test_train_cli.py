@@ -76,8 +76,6 @@ def test_train_cli_bad_input_exits_2(tmp_path) -> None:
         ("select_on=best", "use task or families"),
         ("select_on=families", "needs task_mix=general"),
         ("time_limit_s=60", "--time-limit"),
-        ("return_share=0.5", "home_features=true"),
-        ("return_weight=2", "needs a policy that sees it"),
     ]:
         result = runner.invoke(
             app, ["train", "--algo", "emac-ppo", "--set", bad, "--out", str(tmp_path / "z")]

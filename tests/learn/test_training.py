@@ -11,7 +11,6 @@ import pytest
 import torch
 
 from uavcover.env import CoverageEnv
-from uavcover.env.features import NUM_BASE_FEATURES, NUM_FEATURES
 from uavcover.learn import emac, iac, iql
 from uavcover.learn.common import EVAL_SEED, config_dict, load_checkpoint, save_checkpoint
 from uavcover.learn.policy import LearnedPlanner
@@ -173,31 +172,6 @@ def test_checkpoint_round_trip_loads_with_weights_only(tmp_path) -> None:
         assert torch.equal(p, res.networks["actor"].state_dict()[name])
     env = CoverageEnv(cfg.task().with_(collision="deactivate"), 4)
     ep = rollout(env, planner, seeds=0)
-    assert ep.coverage.min() > 0
-
-
-def test_a_run_that_counts_the_way_home_goes_on_from_a_policy_that_does_not(tmp_path) -> None:
-    """A policy trained before the way home's features reads the first 16; a run with
-    home_features starts from it (the new columns at 0) on a task that counts the way
-    home, and its checkpoint reads all of them."""
-    old_cfg = emac.EmacConfig.ppo(episodes=32, envs=16, seed=2, **TINY)
-    old = save_checkpoint(
-        tmp_path / "old.pt", "emac-ppo", config_dict(old_cfg), old_cfg.task(),
-        emac.train(old_cfg).state(), {},
-    )  # fmt: skip
-    assert LearnedPlanner(str(old)).policy.features == NUM_BASE_FEATURES
-    cfg = emac.EmacConfig.ppo(
-        episodes=32, envs=16, seed=2, home_features=True, return_weight=1.0,
-        init_from=str(old), **TINY,
-    )  # fmt: skip
-    res = emac.train(cfg)
-    assert res.networks["actor"].from_features.weight.shape[1] == NUM_FEATURES
-    new = save_checkpoint(
-        tmp_path / "new.pt", "emac-ppo", config_dict(cfg), cfg.task(), res.state(), {}
-    )
-    planner = LearnedPlanner(str(new))
-    assert planner.policy.features == NUM_FEATURES
-    ep = rollout(CoverageEnv(cfg.task().with_(collision="deactivate"), 4), planner, seeds=0)
     assert ep.coverage.min() > 0
 
 

@@ -72,13 +72,6 @@ class TaskConfig:
     drop_agents:      drop exactly this many agents, at uniformly random steps in
                       1..drop_window (the paper's robustness table).
     drop_window:      last step at which a scheduled drop may happen; None = (H + W) // 4.
-    return_weight:    how much the way home counts (0: not at all, the paper's task). When
-                      the area is covered, every acting agent pays step_cost x
-                      return_weight per step of the longest way home over the team (steps
-                      from each active agent's cell to its start cell, around the
-                      obstacles): with 1 the return is the time until the last vehicle is
-                      back, as a mission flies it. The policy's features see it
-                      (`env.features`: home, far_home, ret).
     rewards:          reward weights.
     """
 
@@ -96,7 +89,6 @@ class TaskConfig:
     min_agents: int = 1
     drop_agents: int = 0
     drop_window: int | None = None
-    return_weight: float = 0.0
     rewards: RewardWeights = field(default_factory=RewardWeights)
 
     def __post_init__(self) -> None:
@@ -196,10 +188,6 @@ class TaskConfig:
         if not 0 <= self.drop_agents < self.agents:
             raise ConfigError(
                 "drop_agents", f"must be between 0 and {self.agents - 1} (one agent must remain)"
-            )
-        if not 0.0 <= self.return_weight <= 10.0:
-            raise ConfigError(
-                "return_weight", f"{self.return_weight} is outside [0, 10]", "use 0 or 1"
             )
         if self.drop_window is not None and self.drop_window < 1:
             raise ConfigError("drop_window", f"must be >= 1, got {self.drop_window}")

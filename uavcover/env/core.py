@@ -111,7 +111,6 @@ class CoverageEnv:
         self.needed_total = np.zeros(e, dtype=np.int64)
         self.remaining = np.zeros(e, dtype=np.int64)
         self.instances: Instances | None = None
-        self.home_dist: np.ndarray | None = None  # set by reset (`way_home`)
 
         # metrics
         self.completion_step = np.zeros(e, dtype=np.int64)
@@ -164,12 +163,6 @@ class CoverageEnv:
         self.remaining[:] = self.needed_total
 
         self.pos[:] = inst.starts
-        # (E, n, H, W) int32 steps from each cell to each agent's start cell over the true
-        # map: the way home that `config.return_weight` charges (None when it is 0)
-        self.home_dist = None
-        if self.config.return_weight > 0:
-            self.home_dist = np.empty((e, self.n, self.h, self.w), np.int32)
-            kernels.home_distances(inst.area & ~inst.obstacles, inst.starts, self.home_dist)
         self.flat[:] = (inst.starts[..., 0] + p) * self.wp + inst.starts[..., 1] + p
         self.active[:] = True
         self.done[:] = False
@@ -248,9 +241,6 @@ class CoverageEnv:
         self.rewards += cfg.rewards.terminal * finished[:, None] * acting
         if cfg.rewards.step_cost:
             self.rewards -= cfg.rewards.step_cost * (acting & ~finished[:, None])
-            if cfg.return_weight and finished.any():  # the way home, priced as steps
-                price = cfg.rewards.step_cost * cfg.return_weight * self.way_home()
-                self.rewards -= (price * finished)[:, None] * acting
         self.completion_step[finished] = t
         self._record()
         self.done |= finished | ~self.active.any(axis=1) | (t >= cfg.max_steps)
@@ -311,18 +301,6 @@ class CoverageEnv:
     def seen_map(self) -> np.ndarray:
         """(E, H, W) bool: cells the team has seen (true coverage, no delay)."""
         return (self._grid() & COVERAGE_BITS) == SEEN
-
-    def way_home(self) -> np.ndarray:
-        """(E,) float32: the longest way home over each team's active agents, in steps
-        from its cell to its start cell around the obstacles (0 with no active agent);
-        needs `config.return_weight` > 0."""
-        if self.home_dist is None:
-            raise ConfigError("return_weight", "the way home is only kept when it is above 0")
-        e_idx = np.arange(self.num_envs)[:, None]
-        a_idx = np.arange(self.n)[None, :]
-        steps = self.home_dist[e_idx, a_idx, self.pos[..., 0], self.pos[..., 1]]
-        steps = np.where(self.active, np.minimum(steps, self.h * self.w), 0)
-        return steps.max(axis=1).astype(np.float32)
 
     def needed_map(self) -> np.ndarray:
         """(E, H, W) bool: cells that must be seen."""

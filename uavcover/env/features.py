@@ -45,16 +45,7 @@ writes `FEATURES`:
 
 and five per-agent scalars repeated on every action: the fraction still to cover (as the
 agent knows it), wind p, delay / 5, the fraction of the team still active, and the
-elapsed fraction of max_steps. Then the way home, all times w = `return_weight` (so they
-are 0 on a task that does not count it, and a policy trained before them reads the
-first 16 only):
-
-    home           w (D_home(c) - D_home(p)) clipped to [-1, 1]: D_home the BFS steps to the
-                   agent's start cell on its map
-    far_home       w log(1 + D_home(c)) / 5
-    ret            w
-
-Invalid actions get zeros (the mask removes them).
+elapsed fraction of max_steps. Invalid actions get zeros (the mask removes them).
 
 The length `NUM_FEATURES` does not depend on the grid or the team, so one policy serves
 any area and team size.
@@ -97,13 +88,8 @@ FEATURES: tuple[str, ...] = (
     "delay",
     "alive",
     "time",
-    "home",
-    "far_home",
-    "ret",
 )
 NUM_FEATURES = len(FEATURES)
-#: The features before the way home's three: what a policy that does not read those reads.
-NUM_BASE_FEATURES = NUM_FEATURES - 3
 _UNREACHED = BFS_UNREACHED
 #: the moves' (d_row, d_col), as tuples that numba compiles in as constants
 _DR = tuple(int(d) for d in DELTAS[:, 0])
@@ -359,8 +345,6 @@ def _fill(
     p_half,
     weight,
     bonus,
-    homes,
-    ret_w,
     chunks,
     out,
 ):
@@ -373,9 +357,7 @@ def _fill(
     agent has the same view (no delay), so the map, the BFS and the assignment are computed
     once per environment; gusts (9, 2) the wind neighbours of each move, p_half half the
     wind probability and weight the price of a gust collision (steps per unit probability);
-    bonus (E,) the assignment's extra count of an isolated cell (`env.isolation`); homes
-    (E, n, 2) every agent's start cell and ret_w the task's return_weight (0: no way-home
-    search, those features stay 0); chunks:
+    bonus (E,) the assignment's extra count of an isolated cell (`env.isolation`); chunks:
     how many slices the environments are split into (one per thread); out (E, n, 9, F)
     float32, zeroed by the caller.
     """
@@ -405,8 +387,6 @@ def _fill(
         moves = np.empty(h * w, np.int32)
         nearest = np.empty(h * w, np.int32)
         need = np.zeros(h * w, np.bool_)
-        d_home = np.empty(h * w, np.int32)
-        home_src = np.empty(1, np.int64)
         rdist = np.empty((h, w), np.float64)
         settled = np.empty((h, w), np.bool_)
         move_cost = np.empty(9, np.float64)
@@ -698,11 +678,6 @@ def _fill(
                             for a in range(1, 9):
                                 if move_cost[a] <= best + 1e-9:
                                     to_target |= 1 << a
-                    base_home = 0
-                    if ret_w > 0:  # the way home on this view, from the agent's start cell
-                        home_src[0] = homes[e, i, 0] * w + homes[e, i, 1]
-                        _bfs_moves(moves, offsets, home_src, 1, d_home, queue, need, -1)
-                        base_home = min(d_home[pr * w + pc], cap)
                     for a in range(9):
                         if not mask[e, i, a]:
                             continue
@@ -711,11 +686,6 @@ def _fill(
                         if r < 0 or r >= h or c < 0 or c >= w:
                             continue
                         f = out[e, i, a]
-                        if ret_w > 0:
-                            dh = min(d_home[r * w + c], cap)
-                            f[16] = ret_w * max(-1.0, min(1.0, dh - base_home))
-                            f[17] = ret_w * np.log1p(dh) / 5.0
-                            f[18] = ret_w
                         f[0] = _box_at(unseen_int, h, w, q, r, c) / (k * k)
                         da = min(d_all[r, c], cap)
                         f[1] = max(-1.0, min(1.0, da - base_all))
@@ -747,13 +717,12 @@ def _fill(
                             f[11 + s] = scalars[e, i, s]
 
 
-def action_features(env, mask: np.ndarray | None = None, home: bool = True) -> np.ndarray:
+def action_features(env, mask: np.ndarray | None = None) -> np.ndarray:
     """(E, n, 9, NUM_FEATURES) float32: every agent's per-action features (module doc).
 
     Rows of inactive agents and of masked actions are zero. mask: `env.action_mask()` of
     this step where the caller already has it (it is a quarter of the time outside the
-    kernel). home: False leaves the way home's features 0 and spares their search (for a
-    policy that reads the first NUM_BASE_FEATURES only).
+    kernel).
     """
     cfg = env.config
     e, n = env.num_envs, env.n
@@ -797,8 +766,6 @@ def action_features(env, mask: np.ndarray | None = None, home: bool = True) -> n
         0.5 * cfg.wind,
         WIND_RISK_WEIGHT,
         ISOLATION_BONUS * bonus_applies(env.sensor_k, area.sum(axis=(1, 2)), cfg.wind),
-        np.ascontiguousarray(env.instances.starts, dtype=np.int64),
-        float(cfg.return_weight) if home else 0.0,
         max(1, min(e, numba.get_num_threads())),
         out,
     )

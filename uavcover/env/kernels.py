@@ -63,23 +63,6 @@ def bfs_plane(free: np.ndarray, sources: np.ndarray, dist: np.ndarray, queue: np
                 tail += 1
 
 
-@njit(cache=True, nogil=True)
-def home_distances(free: np.ndarray, homes: np.ndarray, out: np.ndarray) -> None:
-    """Steps from every cell to each agent's home cell, as the env moves (`bfs_plane`).
-    free (E, H, W) bool; homes (E, n, 2) int cells (row, col); out (E, n, H, W) int32
-    filled in place (BFS_UNREACHED where the home cannot be reached)."""
-    e_len, n = homes.shape[0], homes.shape[1]
-    h, w = free.shape[1], free.shape[2]
-    sources = np.zeros((h, w), np.bool_)
-    queue = np.empty(h * w + 1, np.int64)
-    for e in range(e_len):
-        for i in range(n):
-            r, c = homes[e, i, 0], homes[e, i, 1]
-            sources[r, c] = True
-            bfs_plane(free[e], sources, out[e, i], queue)
-            sources[r, c] = False
-
-
 @njit(cache=True, nogil=True, inline="always")
 def _legal_move(free, r, c, dr, dc, h, w):
     tr = r + dr

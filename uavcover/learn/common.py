@@ -22,14 +22,13 @@ import torch
 
 from uavcover.env.config import RewardWeights, TaskConfig
 from uavcover.env.core import CoverageEnv
-from uavcover.env.features import NUM_BASE_FEATURES, NUM_FEATURES
+from uavcover.env.features import NUM_FEATURES
 from uavcover.env.instances import MapSpec
 from uavcover.env.memory import keep_freed_memory
 from uavcover.env.rollout import run_episodes
 from uavcover.errors import ConfigError
 from uavcover.learn.inputs import (
     FEATURES_KEY,
-    HOME_STATE,
     moves_first,
     policy_obs,
     policy_obs_dims,
@@ -76,12 +75,6 @@ class RunSettings:
     """the policy also reads planner features of each of its 9 actions (geodesic distance
     to frontiers, its own Voronoi share, gains, teammates, wind risk:
     `uavcover.env.features`); not in the paper"""
-    home_features: bool = False
-    """with action_features, also the way home's three (`env.features`: home, far_home,
-    ret), which a task with return_weight > 0 fills in: what a policy that plans missions
-    reads"""
-    return_weight: float = 0.0
-    """how much the training task counts the way home (`TaskConfig.return_weight`; 0: not)"""
     # budget
     episodes: int = 15_000
     """training episodes (the paper trains 15,000)"""
@@ -115,16 +108,8 @@ class RunSettings:
             wind=self.wind,
             dropout_prob=self.dropout_prob,
             collision=self.collision,  # type: ignore[arg-type]
-            return_weight=self.return_weight,
             rewards=self.rewards,
         )
-
-    @property
-    def feature_width(self) -> int:
-        """F, the per-action features the policy reads (0: none)."""
-        if not self.action_features:
-            return 0
-        return NUM_FEATURES if self.home_features else NUM_BASE_FEATURES
 
 
 @dataclass(frozen=True)
@@ -247,7 +232,7 @@ class Rollout:
         envs: int,
         with_state: bool,
         teammates: bool = False,
-        features: int = 0,
+        features: bool = False,
         pooled: bool = False,
         map_spec: MapSpec | None = None,
     ) -> None:
@@ -264,17 +249,14 @@ class Rollout:
             for g in self.env.groups
         }
         if features:
-            self.obs[FEATURES_KEY] = np.zeros((t, e, n, 9, features), np.float32)
+            self.obs[FEATURES_KEY] = np.zeros((t, e, n, 9, NUM_FEATURES), np.float32)
         self.mask = np.zeros((t, e, n, 9), bool)
         self.actions = np.zeros((t, e, n), np.int64)
         self.logp = np.zeros((t, e, n), np.float32)
         self.rewards = np.zeros((t, e, n), np.float32)
         self.valid = np.zeros((t, e, n), bool)
         self.with_state = with_state
-        #: the critic's state also holds the way home (`pooled_state`) when the policy reads it
-        self.home = features == NUM_FEATURES
-        pooled_dim = 3 * 64 + 3 + (HOME_STATE if self.home else 0)
-        state_dim = (pooled_dim if pooled else self.env.state_dim) if with_state else 0
+        state_dim = (3 * 64 + 3 if pooled else self.env.state_dim) if with_state else 0
         self.state = np.zeros((t, e, state_dim), np.float32)
         self.pos_flat = np.zeros((t, e, n), np.int64)
         self.episode_done = np.zeros((t, e), bool)
@@ -301,7 +283,7 @@ class Rollout:
             playing = np.flatnonzero(~env.done)
             rows = slice(None) if len(playing) == len(env.done) else playing
             if self.with_state and self.pooled:  # finished rows are never read (not valid)
-                self.state[t][rows] = pooled_state(env, rows=playing, home=self.home)
+                self.state[t][rows] = pooled_state(env, rows=playing)
             elif self.with_state:
                 self.state[t] = env.state()
             if self.pooled:
@@ -391,7 +373,7 @@ def greedy_evaluation(
     episodes: int,
     seed: int,
     teammates: bool = False,
-    features: int = 0,
+    features: bool = False,
     map_spec: MapSpec | None = None,
 ) -> tuple[float, float]:
     """Mean completion time and coverage of `episodes` greedy episodes under the paper's
@@ -447,7 +429,7 @@ class Curve:
             config.eval_episodes,
             seed=EVAL_SEED,
             teammates=config.teammates,
-            features=config.feature_width,
+            features=config.action_features,
         )
         self.add(episodes=episodes, eval_completion=comp, eval_coverage=cov)
 

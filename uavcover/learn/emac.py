@@ -33,7 +33,7 @@ import torch
 import torch.nn.functional as F
 
 from uavcover.env.config import RewardWeights, TaskConfig
-from uavcover.env.features import FEATURES
+from uavcover.env.features import FEATURES, NUM_FEATURES
 from uavcover.env.observe import obs_dim
 from uavcover.env.teammates import teammate_dim
 from uavcover.errors import ConfigError
@@ -60,7 +60,6 @@ from uavcover.learn.networks import (
     Critic,
     EmacActor,
     choose_actions,
-    load_widened,
     scatter_groups,
 )
 from uavcover.learn.selection import FamilySelection
@@ -107,10 +106,6 @@ class EmacConfig(ActorCriticSettings):
     imitation_floor: float = 0.0
     """... to this weight, kept for the rest of the run (a pull toward the teacher that
     lets the policy gradient change its ties and close calls, not undo it)"""
-    return_share: float = 0.0
-    """with task_mix "general": the share of the drawn tasks that count the way home
-    (`TaskConfig.return_weight` 1, as a mission plans; needs home_features). 0: none, and
-    the draws of the tasks are those of a run without it"""
     init_from: str = ""
     """a policy checkpoint (.pt) whose actor starts this run (same architecture): to go on
     training a shipped policy. "": fresh weights"""
@@ -151,16 +146,6 @@ class EmacConfig(ActorCriticSettings):
             # the families' sensor sizes need the embeddings a general mix trains, and the
             # selection is what keep_best keeps by
             raise ConfigError("select_on", "families needs task_mix=general and keep_best=true")
-        if (self.return_share > 0 or self.return_weight > 0) and not (
-            self.action_features and self.home_features
-        ):
-            raise ConfigError(
-                "return_share" if self.return_share > 0 else "return_weight",
-                "a task that counts the way home needs a policy that sees it",
-                "add --set action_features=true --set home_features=true",
-            )
-        if not 0.0 <= self.return_share <= 1.0:
-            raise ConfigError("return_share", f"{self.return_share} is outside [0, 1]")
 
     @staticmethod
     def ppo(**changes: Any) -> EmacConfig:
@@ -225,7 +210,7 @@ def train(
     rollout_kw: dict[str, Any] = dict(
         with_state=True,
         teammates=config.teammates,
-        features=config.feature_width,
+        features=config.action_features,
         pooled=config.pooled_critic,
     )
     rollout = Rollout(task, config.envs, **rollout_kw)
@@ -256,12 +241,12 @@ def train(
         config.embed_dim,
         config.hidden,
         far_fields=far,
-        action_features=config.feature_width,
+        action_features=NUM_FEATURES if config.action_features else 0,
     )
     if config.init_from:
         from uavcover.learn.common import load_checkpoint
 
-        load_widened(actor, load_checkpoint(config.init_from)["state"]["actor"])
+        actor.load_state_dict(load_checkpoint(config.init_from)["state"]["actor"])
     if config.pooled_critic:
         critic = Critic(rollout.state.shape[-1], config.critic_hidden, agent_cells=64)
     else:
@@ -282,11 +267,7 @@ def train(
         tick = time.perf_counter()
         if mixed:  # this batch's task
             drawn = draw_task(
-                task_rng,
-                config.rewards,
-                agent_steps=config.envs * 300,
-                collision=config.collision,
-                return_share=config.return_share,
+                task_rng, config.rewards, agent_steps=config.envs * 300, collision=config.collision
             )
             r = Rollout(drawn.task, drawn.envs, **{**rollout_kw, "map_spec": drawn.spec})
         else:
@@ -416,7 +397,7 @@ def _evaluate(
     curve.evaluate(make_act(actor, groups, task.agents, gen), task, config, episodes)
     if selection is not None:
         scores = selection.score(
-            lambda g, n: make_act(actor, g, n, gen), config.feature_width, config.teammates
+            lambda g, n: make_act(actor, g, n, gen), config.action_features, config.teammates
         )
         curve.rows[-1].update(scores)
 

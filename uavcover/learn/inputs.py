@@ -9,7 +9,7 @@ from numba import njit
 
 from uavcover.env.codes import COVERAGE_BITS, UNSEEN
 from uavcover.env.core import CoverageEnv
-from uavcover.env.features import NUM_BASE_FEATURES, action_features
+from uavcover.env.features import action_features
 from uavcover.env.observe import adaptive_bins
 from uavcover.env.teammates import teammate_dim, teammate_view
 
@@ -27,55 +27,39 @@ def policy_obs_dims(env: CoverageEnv, teammates: bool) -> dict[int, int]:
 
 
 def policy_obs(
-    env: CoverageEnv, teammates: bool, features: int = 0, mask: np.ndarray | None = None
+    env: CoverageEnv, teammates: bool, features: bool = False, mask: np.ndarray | None = None
 ) -> dict[int, np.ndarray]:
     """What a learned policy reads: k -> (E, n_k, L_k) float32, the env's observations,
-    followed by each agent's teammate view when `teammates`; with features = F > 0, also
-    FEATURES_KEY -> (E, n, 9, F) the first F action features (`uavcover.env.features`).
-    mask: this step's `env.action_mask()`, where the caller has it already."""
+    followed by each agent's teammate view when `teammates`; with `features`, also
+    FEATURES_KEY -> (E, n, 9, F) action features (`uavcover.env.features`). mask: this
+    step's `env.action_mask()`, where the caller has it already."""
     if teammates:
         view = teammate_view(env)
         out = {g.k: np.concatenate([env.obs[g.k], view[:, g.agents]], axis=-1) for g in env.groups}
     else:
         out = dict(env.obs)
     if features:
-        feats = action_features(env, mask, home=features > NUM_BASE_FEATURES)
-        if features < feats.shape[-1]:
-            feats = np.ascontiguousarray(feats[..., :features])
-        out[FEATURES_KEY] = feats
+        out[FEATURES_KEY] = action_features(env, mask)
     return out
 
 
-#: Entries `pooled_state` appends with home=True.
-HOME_STATE = 2
-
-
-def pooled_state(
-    env: CoverageEnv, m: int = 8, rows: np.ndarray | None = None, home: bool = False
-) -> np.ndarray:
+def pooled_state(env: CoverageEnv, m: int = 8, rows: np.ndarray | None = None) -> np.ndarray:
     """A centralized critic's view of the whole state whatever the grid, (E, 3 m^2 + 3).
 
     The state maps (needs nothing more, blocked, agents) averaged over m x m adaptive
     bins of the grid, then the elapsed fraction of max_steps, the fraction still to
     cover and the fraction of the team still active. rows: only these environments
-    (len(rows), 3 m^2 + 3), in that order. home: also (HOME_STATE more) the task's
-    return_weight w and w times the longest way home (`CoverageEnv.way_home`) / (H + W).
+    (len(rows), 3 m^2 + 3), in that order.
     """
     e, h, w = env.num_envs, env.h, env.w
     rows = np.arange(e) if rows is None else np.asarray(rows, dtype=np.int64)
     r0, r1 = adaptive_bins(h, m)
     c0, c1 = adaptive_bins(w, m)
-    extra = HOME_STATE if home else 0
-    out = np.empty((len(rows), 3 * m * m + 3 + extra), np.float32)
+    out = np.empty((len(rows), 3 * m * m + 3), np.float32)
     _pooled_maps(env.code, env.occ, env.wp, env.pad, rows, r0, r1, c0, c1, out)
-    base = 3 * m * m
-    out[:, base] = env.t / env.config.max_steps
-    out[:, base + 1] = env.remaining[rows] / np.maximum(env.needed_total[rows], 1)
-    out[:, base + 2] = env.active[rows].sum(axis=1) / env.n
-    if home:
-        ret = env.config.return_weight
-        out[:, base + 3] = ret
-        out[:, base + 4] = ret * env.way_home()[rows] / (h + w) if ret > 0 else 0.0
+    out[:, -3] = env.t / env.config.max_steps
+    out[:, -2] = env.remaining[rows] / np.maximum(env.needed_total[rows], 1)
+    out[:, -1] = env.active[rows].sum(axis=1) / env.n
     return out
 
 

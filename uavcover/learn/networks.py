@@ -176,22 +176,6 @@ class EmacActor(nn.Module):
         return (out + F.linear(features, _DIRECT_SCALE * self.direct.weight)).squeeze(-1)
 
 
-def load_widened(actor: EmacActor, state: dict[str, torch.Tensor]) -> None:
-    """Load an actor state dict into `actor`, whose per-action head may read more features
-    than the state's (the way home's, appended): the extra columns of the layers that
-    read the features start at 0, so the loaded policy acts as it did until training
-    moves them."""
-    state = dict(state)
-    for name in ("from_features.weight", "direct.weight"):
-        old = state.get(name)
-        new = actor.state_dict().get(name)
-        if old is not None and new is not None and old.shape[1] < new.shape[1]:
-            wide = torch.zeros_like(new)
-            wide[:, : old.shape[1]] = old
-            state[name] = wide
-    actor.load_state_dict(state)
-
-
 class Critic(nn.Module):
     """The centralized critic: V(s) on the global state (paper), or V(s, i) (agent_cells > 0).
 

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from uavcover.env.core import CoverageEnv
+from uavcover.env.features import NUM_FEATURES
 from uavcover.env.observe import obs_dim
 from uavcover.env.teammates import teammate_dim
 from uavcover.errors import ConfigError
@@ -83,7 +84,6 @@ class LoadedPolicy:
             from uavcover.learn.common import load_checkpoint
 
             data = load_checkpoint(path)
-            weights = {}
         self.algo: str = data["algo"]
         #: emac, iac or iql, whatever the variant (emac-ppo, iac-ppo, ...)
         self.family: str = self.algo.split("-")[0]
@@ -97,19 +97,14 @@ class LoadedPolicy:
             sensors = list(GENERAL_SENSORS)
         self.near_field, self.far_field = near, far
         self.teammates = bool(cfg.get("teammates", False))
-        #: F, the per-action features the actor reads (0: none): its checkpoint's width,
-        #: since a policy trained before the way home's features reads the first 16
-        self.features = 0
-        if cfg.get("action_features", False) and self.family == "emac":
-            actor = weights if self.numpy else data["state"]["actor"]
-            self.features = int(actor["from_features.weight"].shape[1])
+        self.features = bool(cfg.get("action_features", False)) and self.family == "emac"
         self.sensors: list[int] = list(sensors)
         extra = teammate_dim(near, far) if self.teammates else 0
         dims = {k: obs_dim(k, near, far) + extra for k in sorted(set(sensors))}
         flags = None
         if self.family == "emac" and cfg.get("far_flags"):
             flags = far_field_slices(sensors, near, far)
-        feature_dim = self.features
+        feature_dim = NUM_FEATURES if self.features else 0
         if self.numpy:
             if self.family != "emac":
                 raise ConfigError("policy", f"{path}: only EMAC actors have a numpy export")

@@ -62,7 +62,7 @@ class FamilySelection:
             ref.append(eval_score(row, fam.task.max_steps))
         return cls(picked, groups, tuple(ref), episodes)
 
-    def score(self, make: ActFactory, features: int, teammates: bool = False) -> dict[str, float]:
+    def score(self, make: ActFactory, features: bool, teammates: bool = False) -> dict[str, float]:
         """The greedy policy on every family: `families_score` (mean over the families of
         its score / frontier's; 1 is frontier's level, lower is better) and each family's
         mean completion time (`T <family name>`)."""

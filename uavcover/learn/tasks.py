@@ -68,12 +68,9 @@ def draw_task(
     rewards: RewardWeights,
     agent_steps: int = 80_000,
     collision: str = "stop",
-    return_share: float = 0.0,
 ) -> DrawnTask:
     """One randomized training task (see the module docstring) under the given rewards;
-    the batch holds about `agent_steps` agent-steps at the timeout. return_share: the
-    probability that the task counts the way home (return_weight 1); 0 draws nothing for
-    it, so a run's tasks are those of a run before it existed."""
+    the batch holds about `agent_steps` agent-steps at the timeout."""
     side = int(rng.integers(12, 65))
     if rng.random() < 0.5:
         height = width = side
@@ -92,7 +89,6 @@ def draw_task(
     area = area_mask(kind, height, width, rng)
     starts = edge_starts(area, height, width, agents, rng) if rng.random() < 0.5 else None
     max_steps = timeout_for(height, width, sensors)
-    back = 1.0 if return_share > 0 and rng.random() < return_share else 0.0
     task = TaskConfig(
         size=(height, width),
         agents=agents,
@@ -103,7 +99,6 @@ def draw_task(
         wind=wind,
         dropout_prob=dropout,
         collision=collision,  # type: ignore[arg-type]
-        return_weight=back,
         rewards=rewards,
     )
     # the episodes of a batch end when most are covered, far before the timeout

@@ -10,8 +10,6 @@ and the mission's factors mapped onto the task's:
   `min_agents`;
 - collisions use mode "stop": in a plan a refused move keeps the vehicle where it is
   (the paper's "deactivate" is an evaluation rule, not something to fly).
-- `return_weight` 1: each vehicle flies home after its share, so a plan's end is the
-  last landing; a policy that reads the way home (`env.features`) plans for it.
 
 One step is the time to fly one cell at `speed_m_s`; log times are the run's wall-clock
 start plus steps times that.
@@ -134,8 +132,6 @@ def task_config(mission: Mission, site: Site) -> TaskConfig:
         wind=mission.turbulence,
         dropout_prob=mission.dropout_prob,
         min_agents=mission.min_agents,
-        # every vehicle flies home after its share: a plan is over when the last one lands
-        return_weight=1.0,
     )
 
 
@@ -333,7 +329,9 @@ def plan_mission(
             search = getattr(planner, "searching", None)  # learned planners can search
             rollouts = mission.plan_rollouts if search is not None else 1
             if rollouts > 1:
-                episodes, snaps = search_rollout(config, spec, search(), rollouts, snapshot_every)
+                episodes, snaps = search_rollout(
+                    config, spec, search(), rollouts, snapshot_every
+                )
                 env.reset(0)  # the needed map of the (shared) mission map
             else:
                 episodes, snaps = rollout(env, planner, snapshot_every)
