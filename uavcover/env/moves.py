@@ -38,6 +38,19 @@ def collisions(
     return out
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _enterable(code, occ, e, here, dr, dc, wp, blocked):
+    """Whether the move (dr, dc) from the padded flat cell `here` of environment e can be
+    made: its target neither blocked nor occupied and, for a diagonal, neither orthogonal
+    cell it passes blocked (no corner cutting). The collisions and the mask share it."""
+    t = here + dr * wp + dc
+    if (code[e, t] & blocked) != 0 or occ[e, t]:
+        return False
+    if dr != 0 and dc != 0:
+        return ((code[e, here + dr * wp] | code[e, here + dc]) & blocked) == 0
+    return True
+
+
 @njit(cache=True, nogil=True)
 def _collide(code, occ, flat, pos, actions, wp, deltas, blocked, out):
     """out (E, n) bool set where a move collides (`collisions`); midpoints in doubled
@@ -58,10 +71,7 @@ def _collide(code, occ, flat, pos, actions, wp, deltas, blocked, out):
             tgt[i] = t
             mid_r[i] = 2 * pos[e, i, 0] + dr
             mid_c[i] = 2 * pos[e, i, 1] + dc
-            hit = (code[e, t] & blocked) != 0 or occ[e, t]
-            if dr != 0 and dc != 0:  # no corner cutting: both orthogonal cells enterable
-                hit = hit or ((code[e, here + dr * wp] | code[e, here + dc]) & blocked) != 0
-            out[e, i] = hit
+            out[e, i] = not _enterable(code, occ, e, here, dr, dc, wp, blocked)
         for i in range(n):
             if actions[e, i] == 0:
                 continue
@@ -103,11 +113,7 @@ def _mask(code, occ, flat, playing, wp, deltas, blocked, out):
                     continue
                 dr = deltas[a, 0]
                 dc = deltas[a, 1]
-                t = here + dr * wp + dc
-                ok = (code[e, t] & blocked) == 0 and not occ[e, t]
-                if ok and dr != 0 and dc != 0:
-                    ok = ((code[e, here + dr * wp] | code[e, here + dc]) & blocked) == 0
-                out[e, i, a] = ok
+                out[e, i, a] = _enterable(code, occ, e, here, dr, dc, wp, blocked)
 
 
 @njit(cache=True, nogil=True)
