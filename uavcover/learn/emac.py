@@ -538,10 +538,11 @@ def _update(actor, critic, optim, data, batch, adv, returns, norm, gen, config, 
             # the forward passes in bfloat16 where asked (AMX / AVX-512 BF16 matrix units);
             # losses, gradients' accumulation and the optimizer stay float32
             sel_t = torch.from_numpy(sel)
+            mask = rows_of(data["mask"], sel_t)
             with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
                 emb = _embed_entries(actor, data, sel)
                 feats = rows_of(data["features"], sel_t) if "features" in data else None
-                logits = actor.logits(emb, rows_of(data["mask"], sel_t), feats).float()
+                logits = actor.logits(emb, mask, feats).float()
                 value = _values(critic, data, batch, sel).float()
             logp_all = F.log_softmax(logits, dim=-1)
             logp = logp_all.gather(-1, rows_of(data["actions"], sel_t)[:, None]).squeeze(-1)
@@ -572,7 +573,7 @@ def _update(actor, critic, optim, data, batch, adv, returns, norm, gen, config, 
                     )
             bc = torch.zeros(())
             if imitate > 0 and feats is not None:
-                target = (feats[..., ASSIGNED] > 0.5) & rows_of(data["mask"], sel_t)
+                target = (feats[..., ASSIGNED] > 0.5) & mask
                 bc = imitation_loss(logp_all, target)
             loss = (
                 pg
