@@ -84,3 +84,28 @@ def test_a_file_that_is_not_an_export_fails_in_one_line(tmp_path) -> None:
     np.savez(tmp_path / "q.npz", header=np.frombuffer(b'{"format": "other"}', np.uint8))
     with pytest.raises(ConfigError, match="not a uavcover policy export"):
         LearnedPlanner(str(tmp_path / "q.npz"))
+
+
+@pytest.mark.parametrize("spec", ["builtin:emac", "builtin:emac-16"])  # numpy, torch
+def test_a_search_bias_is_added_to_the_logits_before_the_mask(spec: str) -> None:
+    """`searching(bias=...)`: a large bias on one move makes every row take it where it
+    is valid, the greedy row 0 and the sampling rows alike; nothing else changes."""
+    env = CoverageEnv(TaskConfig(size=16, agents=3), num_envs=4)
+    env.reset(5)
+    planner = LearnedPlanner(spec, shield=False)
+    planner.reset(env)
+    assert planner.policy.numpy == (spec == "builtin:emac")
+    mask = env.action_mask()
+    move = int(np.flatnonzero(mask[0, 0, 1:])[0]) + 1  # a move agent 0 of row 0 may make
+
+    def bias(env: CoverageEnv) -> np.ndarray:
+        out = np.zeros((env.num_envs, env.n, 9), np.float32)
+        out[:, 0, move] = 1e4
+        return out
+
+    searching = planner.searching(seed=1, bias=bias)
+    searching.reset(env)
+    actions = searching(env)
+    valid = mask[:, 0, move]
+    assert (actions[valid, 0] == move).all() and valid[0]
+    assert planner.bias is None  # the copy carries the bias, not the planner

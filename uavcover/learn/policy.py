@@ -14,6 +14,7 @@ serve only teams of the size they were trained with.
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -157,6 +158,8 @@ class LearnedPlanner:
         # is the greedy plan (`mission.plan`)
         self.greedy_first = greedy_first
         self._gen: Any = None  # made when sampling needs one
+        # added to the logits before the mask: a plan search's steer (`searching`)
+        self.bias: Callable[[CoverageEnv], np.ndarray] | None = None
         self._plan: list[tuple[int, int, np.ndarray]] = []
 
     def reset(self, env: CoverageEnv) -> None:
@@ -188,11 +191,15 @@ class LearnedPlanner:
         generator for the whole batch."""
         return not self.sample
 
-    def searching(self, seed: int = 0) -> LearnedPlanner:
+    def searching(
+        self, seed: int = 0, bias: Callable[[CoverageEnv], np.ndarray] | None = None
+    ) -> LearnedPlanner:
         """A copy for a plan search (`mission.plan.search_rollout`): it samples from the
-        policy with its own generator, environment 0 acting greedily."""
+        policy with its own generator, environment 0 acting greedily. bias: called each
+        step, an (E, n, 9) float32 array added to the logits (`mission.dispatch`)."""
         other = copy.copy(self)
         other.sample, other.greedy_first, other.seed, other._gen = True, True, seed, None
+        other.bias = bias
         return other
 
     @property
@@ -215,8 +222,12 @@ class LearnedPlanner:
         greedy = None
         if sample and self.greedy_first:
             greedy = np.arange(env.num_envs) == 0
+        bias = None if self.bias is None else self.bias(env)
         if self.policy.numpy:
-            logits = np.where(mask, self._numpy_logits(env, raw_mask), np.float32(NEG_INF))
+            logits = self._numpy_logits(env, raw_mask)
+            if bias is not None:
+                logits = logits + bias
+            logits = np.where(mask, logits, np.float32(NEG_INF))
             if not self.shield and not sample:
                 return logits.argmax(-1)
             if self.shield:
@@ -230,6 +241,8 @@ class LearnedPlanner:
 
             with torch.no_grad():
                 logits = self._logits(env, raw_mask)
+            if bias is not None:
+                logits = logits + torch.from_numpy(bias)
             logits = torch.where(torch.from_numpy(mask), logits, torch.full_like(logits, NEG_INF))
             if self.shield:
                 return shielded_actions(
