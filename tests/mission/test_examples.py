@@ -129,20 +129,27 @@ def test_co_located_launches_get_distinct_cells(small_text: str):
     assert len({tuple(c) for c in site.starts.tolist()}) == 2
 
 
-def _emac_covers(name: str, tmp_path: Path) -> None:
-    mission = load_mission(ROOT / "missions" / name)
+def _emac_covers(path: Path, tmp_path: Path) -> None:
+    """EMAC covers the mission in full, and neither its steps to full coverage nor its
+    longest vehicle time is worse than frontier's (the plan search is seeded)."""
+    mission = load_mission(path)
     result = plan_mission(mission, tmp_path / "out", planners=["emac", "frontier"])
-    emac = result.runs["emac"]
-    assert emac.completed and emac.coverage == 1.0, (name, emac.row())
+    emac, frontier = result.runs["emac"].row(), result.runs["frontier"].row()
+    assert emac["coverage"] == 1.0, (path.name, emac)
+    assert emac["steps_to_full_coverage"] <= frontier["steps_to_full_coverage"], (emac, frontier)
+    assert emac["longest_vehicle_time_s"] <= frontier["longest_vehicle_time_s"], (emac, frontier)
 
 
-@pytest.mark.parametrize(
-    "name", sorted(p.name for p in EXAMPLES if p.name != "large.yaml")
+SHIPPED = [p for p in EXAMPLES if p.name != "large.yaml"] + sorted(
+    (ROOT / "missions/worlds").glob("*.yaml")
 )
-def test_the_builtin_emac_covers_every_shipped_mission(tmp_path: Path, name: str):
-    _emac_covers(name, tmp_path)
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
+def test_the_builtin_emac_beats_frontier_on_every_shipped_mission(tmp_path: Path, path: Path):
+    _emac_covers(path, tmp_path)
 
 
 @pytest.mark.slow
-def test_the_builtin_emac_covers_the_large_mission(tmp_path: Path):
-    _emac_covers("large.yaml", tmp_path)
+def test_the_builtin_emac_beats_frontier_on_the_large_mission(tmp_path: Path):
+    _emac_covers(ROOT / "missions/large.yaml", tmp_path)

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from uavcover.env import CoverageEnv, MapSpec
 from uavcover.env.rollout import Episodes
@@ -59,7 +61,7 @@ def test_plan_reports_the_rollouts_and_is_reproducible(tmp_path: Path) -> None:
     for out in ("a", "b"):
         plan_mission(mission, tmp_path / out)
         rows.append(json.loads((tmp_path / out / "summary.json").read_text())["planners"][0])
-    assert rows[0]["rollouts"] == 4
+    assert rows[0]["rollouts"] == 4 and rows[0]["plan_objective"] == "last_landing"
     assert rows[0] == rows[1]  # the same plan twice: the search is seeded
 
 
@@ -90,3 +92,56 @@ def test_best_row_prefers_full_coverage_then_the_shortest_longest_path() -> None
     partial = batch([False, False], [60, 60], [[9, 9], [8, 9]])
     partial.coverage[:] = [0.99, 0.98]  # neither covers: the one that covers more
     assert best_row(partial) == 0
+
+
+def test_best_row_with_landing_times_ranks_full_coverages_by_their_last_landing() -> None:
+    e = 4
+    z = np.zeros(e)
+    eps = Episodes(
+        completion_time=np.array([40, 30, 35, 50]),
+        completed=np.array([True, False, True, True]),
+        coverage=z,
+        coverage_curve=np.zeros((e, 1)),
+        path_length=np.ones((e, 2)),
+        redundant=z,
+        collisions=z,
+        dropouts=z,
+        trail=np.zeros((e, 1, 2, 2), dtype=int),
+        trail_active=np.ones((e, 1, 2), dtype=bool),
+        end_step=np.array([40, 30, 35, 50]),
+    )
+    # row 1 lands first but does not cover; row 3 covers last and lands first
+    assert best_row(eps, np.array([300.0, 100.0, 310.0, 290.0])) == 3
+    # equal landings: the one that covers first
+    assert best_row(eps, np.array([300.0, 100.0, 300.0, 300.0])) == 2
+    assert best_row(eps) == 2  # without landing times: the first full coverage
+
+
+def test_a_last_landing_search_keeps_the_plan_whose_last_vehicle_lands_first(
+    monkeypatch,
+) -> None:
+    from uavcover.mission import plan
+
+    mission = load_mission(ROOT / "missions/worlds/example-wall.yaml")
+    site = build_site(mission)
+    config = task_config(mission, site)
+    emac = default_planner_factory(mission)("emac")
+    seen: list[np.ndarray] = []
+
+    def landing_times(mission, site, episodes):
+        seen.append(plan_landing_times(mission, site, episodes))
+        return seen[-1]
+
+    plan_landing_times = plan.landing_times
+    monkeypatch.setattr(plan, "landing_times", landing_times)
+    kept, _ = plan.plan_search(mission, site, config, emac.searching, 12, 10)
+    assert len(seen) == 1 and seen[0].shape == (12,)
+    assert kept.completed[0]
+    assert plan_landing_times(mission, site, kept)[0] == pytest.approx(seen[0].min())
+    # full_coverage: the policy alone, the first full coverage, no landing times asked for
+    first = replace(mission, plan_objective="full_coverage")
+    covered, _ = plan.plan_search(first, site, config, emac.searching, 12, 10)
+    assert len(seen) == 1
+    spec = MapSpec(area=site.area, obstacles=site.obstacles, starts=site.starts)
+    alone, _ = search_rollout(config, spec, emac.searching(), 12, 10)
+    np.testing.assert_array_equal(covered.trail, alone.trail)

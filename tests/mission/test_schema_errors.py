@@ -108,6 +108,24 @@ CASES = [
         "use a cell size of at least",
     ),
     (
+        "plan_rollouts not a number",
+        _sub("max_steps: 60", "max_steps: 60\nplan_rollouts: many"),
+        "20 plan_rollouts",
+        "must be 'auto' or a whole number",
+    ),
+    (
+        "plan_rollouts out of range",
+        _sub("max_steps: 60", "max_steps: 60\nplan_rollouts: 0"),
+        "20 plan_rollouts",
+        "between 1 and 256",
+    ),
+    (
+        "unknown plan_objective",
+        _sub("max_steps: 60", "max_steps: 60\nplan_objective: fastest"),
+        "20 plan_objective",
+        "last_landing",
+    ),
+    (
         "missing geojson",
         _sub(f"polygon: {AREA}", "geojson: nowhere.geojson"),
         "3 area.geojson",

@@ -97,10 +97,15 @@ class Mission:
     max_items: int
     autopilot: str = "px4"
     """The vehicles' autopilot, px4 or ardupilot: what the mission files declare."""
-    plan_rollouts: int = 8
-    """Rollouts a learned planner plans with: its greedy plan and plan_rollouts - 1 drawn
-    from its policy, on the planner's own model of the mission; the fastest full coverage
-    is kept (`mission.plan.search_rollout`). 1: the greedy plan alone."""
+    plan_rollouts: int | None = None
+    """Rollouts a learned planner plans with: its greedy plan and plan_rollouts - 1 more,
+    on the planner's own model of the mission; `best_row` keeps one of them
+    (`mission.plan.search_rollout`). 1: the greedy plan alone; None (`auto`): as many as
+    `mission.plan.search_size` gives the area and team."""
+    plan_objective: str = "last_landing"
+    """What a plan search keeps: `last_landing`, the full coverage whose last vehicle is
+    home first (its search adds rollouts that send a vehicle to the far end first,
+    `mission.dispatch`); `full_coverage`, the plan that covers the area first."""
 
 
 def load_mission(path: str | Path) -> Mission:
@@ -225,6 +230,7 @@ def _check(spec: MissionSpec, where: Located, base_dir: Path, text: str, path: s
         max_items=lim.max_items,
         autopilot=spec.autopilot,
         plan_rollouts=spec.plan_rollouts,
+        plan_objective=spec.plan_objective,
     )
 
 

@@ -34,6 +34,7 @@ import shapely.prepared
 from uavcover.env import CoverageEnv, MapSpec, TaskConfig
 from uavcover.env.rollout import Episodes
 from uavcover.errors import ConfigError, MissionError
+from uavcover.mission.dispatch import Dispatch, dispatch_classes
 from uavcover.mission.endurance import EnduranceCheck, check_endurance
 from uavcover.mission.items import MAV_CMD_NAV_WAYPOINT, VehicleMission, build_items, waypoint_track
 from uavcover.mission.load import Mission, find_planner
@@ -69,6 +70,8 @@ class PlannerRun:
     endurance: list[EnduranceCheck] = field(default_factory=list)
     rollouts: int = 1
     """rollouts the plan was chosen from (`search_rollout`; 1: the planner's one rollout)"""
+    objective: str | None = None
+    """how the plan was chosen among them (`Mission.plan_objective`); None: one rollout"""
 
     @property
     def completed(self) -> bool:
@@ -93,6 +96,7 @@ class PlannerRun:
             "steps_to_full_coverage": self.completion_step,
             "steps": int(self.episodes.end_step[0]),
             "rollouts": self.rollouts,
+            "plan_objective": self.objective,
             "coverage": round(self.coverage, 4),
             "path_length_km": round(float(np.sum(self.track_m)) / 1000, 3),
             "mission_time_s": round(float(np.sum(self.time_s)), 1),
@@ -178,16 +182,22 @@ def rollout(env: CoverageEnv, planner: Any, snapshot_every: int) -> tuple[Episod
 
 
 def search_rollout(
-    config: TaskConfig, spec: MapSpec, planner: Any, rollouts: int, snapshot_every: int
+    config: TaskConfig,
+    spec: MapSpec,
+    planner: Any,
+    rollouts: int,
+    snapshot_every: int,
+    landing: Callable[[Episodes], np.ndarray] | None = None,
 ) -> tuple[Episodes, list]:
     """The best of `rollouts` plans of one planner, as `rollout` returns one plan.
 
     A decision-time search over the planner's own model of the mission: the rollouts run
     side by side in one batch on the same map and the same draws of wind and dropout
     (seed 0 in every row, as the one-plan rollout), row 0 acting greedily and the others
-    sampling from the policy (`planner` is a learned planner's `searching()` copy). The
-    kept row covers the area first (then: the shortest longest path, then the shortest
-    total, then the lowest row), so the result is never slower than the greedy plan.
+    sampling from the policy (`planner` is a learned planner's `searching()` copy, whose
+    bias may steer some rows: `mission.dispatch`). The kept row is `best_row`'s: with
+    `landing` (per row, seconds until its last vehicle is home), the full coverage whose
+    last vehicle lands first; without, the row that covers the area first.
     """
     from uavcover.planners import rollout as run
 
@@ -199,22 +209,109 @@ def search_rollout(
             snaps.append((env.t, env.seen_map().copy()))
 
     episodes = run(env, planner, np.zeros(rollouts, dtype=np.int64), on_step=snapshot)
-    best = best_row(episodes)
+    best = best_row(episodes, None if landing is None else landing(episodes))
     end = int(episodes.end_step[best])
     kept = [(t, seen[best]) for t, seen in snaps if t < end]
     kept.append((end, env.seen_map()[best].copy()))  # a finished row's map no longer changes
     return _one_row(episodes, best, end), kept
 
 
-def best_row(episodes: Episodes) -> int:
+def best_row(episodes: Episodes, landing_s: np.ndarray | None = None) -> int:
     """The row of a batch of plans that covers the area first (if none does, the one that
     covers most); ties go to the shortest longest path, then the shortest total path,
-    then the lowest row."""
+    then the lowest row. landing_s: (E,) seconds until each row's last vehicle is home;
+    given, it ranks the rows that cover the area in full before all else."""
     done_at = np.where(episodes.completed, episodes.completion_time, np.iinfo(np.int64).max)
     rows = np.arange(len(done_at))
     lengths = episodes.path_length
-    keys = (rows, lengths.sum(axis=1), lengths.max(axis=1), -episodes.coverage, done_at)
+    keys: tuple[np.ndarray, ...] = (
+        rows,
+        lengths.sum(axis=1),
+        lengths.max(axis=1),
+        -episodes.coverage,
+        done_at,
+    )
+    if landing_s is not None:
+        keys = (*keys, np.where(episodes.completed, landing_s, np.inf))
     return int(np.lexsort(keys)[0])
+
+
+def landing_times(mission: Mission, site: Site, episodes: Episodes) -> np.ndarray:
+    """(E,) seconds until each row's last vehicle is home, as the plan's table gives it
+    (`longest_vehicle_time_s`: its missions, ways home included); inf where the row does
+    not cover the area in full."""
+    out = np.full(len(episodes.completed), np.inf)
+    for r in np.flatnonzero(episodes.completed):
+        one = _one_row(episodes, int(r), int(episodes.end_step[r]))
+        run = PlannerRun("", one, np.zeros((0, 0), dtype=bool), [])
+        run.missions = to_missions(mission, site, one)
+        _figures(run, mission, site)
+        out[r] = float(np.max(run.time_s))  # type: ignore[arg-type]
+    return out
+
+
+#: What `plan_rollouts: auto` spends: rollouts times free cells times vehicles. A rollout's
+#: cost grows with both (each vehicle's features search the whole known map every step);
+#: this budget keeps a search on the shipped missions to about 2 s, the large one ~5 s.
+SEARCH_BUDGET = 256_000
+#: Bounds of `plan_rollouts: auto`.
+SEARCH_ROLLOUTS = (8, 128)
+
+
+def search_size(free_cells: int, vehicles: int) -> int:
+    """Rollouts of `plan_rollouts: auto`: SEARCH_BUDGET / (free cells x vehicles), within
+    SEARCH_ROLLOUTS (a small area gets the widest search, a large one the narrowest)."""
+    lo, hi = SEARCH_ROLLOUTS
+    return int(min(hi, max(lo, SEARCH_BUDGET // max(1, free_cells * vehicles))))
+
+
+def plan_rollouts(mission: Mission, site: Site) -> int:
+    """The rollouts a learned planner's search plays: the mission's `plan_rollouts`, or
+    for `auto` the `search_size` of its free cells and team."""
+    free = int((site.area & ~site.obstacles).sum())
+    return mission.plan_rollouts or search_size(free, len(mission.team))
+
+
+def plan_search(
+    mission: Mission,
+    site: Site,
+    config: TaskConfig,
+    searching: Callable[..., Any],
+    rollouts: int,
+    snapshot_every: int,
+) -> tuple[Episodes, list]:
+    """A learned planner's plan search, as the mission's `plan_objective` asks.
+
+    searching: the planner's `searching` (a copy that samples, with an optional logit
+    bias). `full_coverage`: `rollouts` rows of the policy alone, the first to cover kept.
+    `last_landing`: the rows are shared between the policy alone and dispatch rows that
+    send one vehicle of each class to the far end first (`mission.dispatch`), and the
+    full coverage whose last vehicle is home first is kept.
+    """
+    spec = MapSpec(area=site.area, obstacles=site.obstacles, starts=site.starts)
+    if mission.plan_objective != "last_landing":
+        return search_rollout(config, spec, searching(), rollouts, snapshot_every)
+    kinds = [(v.launch, k) for v, k in zip(mission.team, site.sensors, strict=True)]
+    agent = search_rows(rollouts, dispatch_classes(kinds))
+    reach = np.asarray(site.sensors) // 2  # within its sensor's reach of the far cell
+    bias = Dispatch(site.area & ~site.obstacles, site.starts, agent, reach)
+    return search_rollout(
+        config,
+        spec,
+        searching(bias=bias),
+        rollouts,
+        snapshot_every,
+        lambda episodes: landing_times(mission, site, episodes),
+    )
+
+
+def search_rows(rollouts: int, classes: list[int]) -> np.ndarray:
+    """(rollouts,) int: per row of a dispatching plan search, the vehicle it sends to the
+    far end first (-1: none). The rows are shared out in blocks, as evenly as they go:
+    the policy alone first (row 0, the greedy plan, among them), then one block for each
+    class's first vehicle (`mission.dispatch.dispatch_classes`)."""
+    groups = np.asarray([-1, *classes], dtype=np.int64)
+    return groups[np.arange(rollouts) * len(groups) // rollouts]
 
 
 def _one_row(episodes: Episodes, row: int, end: int) -> Episodes:
@@ -327,16 +424,21 @@ def plan_mission(
             t0 = time.perf_counter()
             env = CoverageEnv(config, num_envs=1, map_spec=spec)
             search = getattr(planner, "searching", None)  # learned planners can search
-            rollouts = mission.plan_rollouts if search is not None else 1
-            if rollouts > 1:
-                episodes, snaps = search_rollout(
-                    config, spec, search(), rollouts, snapshot_every
+            if search is not None and (rollouts := plan_rollouts(mission, site)) > 1:
+                episodes, snaps = plan_search(
+                    mission, site, config, search, rollouts, snapshot_every
                 )
                 env.reset(0)  # the needed map of the (shared) mission map
             else:
+                rollouts = 1
                 episodes, snaps = rollout(env, planner, snapshot_every)
             runs[name] = PlannerRun(
-                name, episodes, env.needed_map()[0].copy(), snaps, rollouts=rollouts
+                name,
+                episodes,
+                env.needed_map()[0].copy(),
+                snaps,
+                rollouts=rollouts,
+                objective=mission.plan_objective if rollouts > 1 else None,
             )
             phase(f"plan:{name}", t0)
             t0 = time.perf_counter()

@@ -26,10 +26,17 @@ def comparison_table(result: PlanResult) -> Table:
     )
     searched = [r for r in result.runs.values() if r.rollouts > 1]
     if searched:
-        table.caption += (
-            f"; (best of N): the fastest of N rollouts of the policy, its greedy plan and "
-            f"N - 1 drawn from it (plan_rollouts: {searched[0].rollouts})"
-        )
+        if m.plan_objective == "last_landing":
+            table.caption += (
+                "; (best of N): of N rollouts of the policy (its greedy plan, the others "
+                "drawn from it, some sending one vehicle to the far end first), the full "
+                "coverage whose last vehicle is home first (plan_objective: last_landing)"
+            )
+        else:
+            table.caption += (
+                "; (best of N): of N rollouts of the policy (its greedy plan, N - 1 drawn "
+                "from it), the first to cover the area (plan_objective: full_coverage)"
+            )
     for col in ("planner", "steps", "coverage", "km", "time (min)", "longest (min)", "waypoints"):
         table.add_column(col, justify="left" if col == "planner" else "right", no_wrap=True)
     for i, run in enumerate(result.runs.values()):

@@ -45,6 +45,16 @@ def _heading(v: Any) -> Any:
     return float(v)
 
 
+def _rollouts(v: Any) -> Any:
+    if v == "auto":
+        return None
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise ValueError(f"must be 'auto' or a whole number of rollouts, got {v!r}")
+    if not 1 <= v <= 256:
+        raise ValueError(f"must be 'auto' or between 1 and 256, got {v}")
+    return v
+
+
 Lat = Annotated[float, _between(-90, 90)]
 Lon = Annotated[float, _between(-180, 180)]
 LatLon = tuple[Lat, Lon]
@@ -116,7 +126,8 @@ class MissionSpec(_Strict):
     team: Annotated[list[VehicleSpec], Field(min_length=1, max_length=64)]
     planners: Annotated[list[StrictStr], Field(min_length=1)] = ["nrl"]
     policy: StrictStr = "builtin"
-    plan_rollouts: Annotated[int, _between(1, 256)] = 8
+    plan_rollouts: Annotated[int | None, BeforeValidator(_rollouts)] = None  # None: auto
+    plan_objective: Literal["last_landing", "full_coverage"] = "last_landing"
     max_steps: Annotated[int, _between(1, 100000)] = 400
     factors: FactorsSpec = FactorsSpec()
     output: StrictStr | None = None
