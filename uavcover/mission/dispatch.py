@@ -17,9 +17,9 @@ from collections.abc import Hashable
 
 import numpy as np
 
-from uavcover.env.actions import DELTAS
 from uavcover.env.core import CoverageEnv
 from uavcover.planners.grid import UNREACHED, bfs_distance
+from uavcover.planners.steer import values_after_moves
 
 #: Logit bonus per move towards the far cell (and penalty per move away): strong enough
 #: that the policy's own preference rarely overrides it, so the vehicle goes there.
@@ -76,17 +76,12 @@ class Dispatch:
         if len(rows) == 0:
             return bias
         j = self.agent[rows]
-        pos = env.pos[rows, j]  # (R, 2)
-        field = self.to_far[j]  # (R, H, W)
-        r_ = np.arange(len(rows))
-        here = field[r_, pos[:, 0], pos[:, 1]]
-        still = (here > self.reach[j]) & (env.t < self.steps[j]) & env.active[rows, j]
+        there = values_after_moves(self.to_far, j, env.pos[rows, j])  # (R, 9)
+        here = there[:, :1]
+        still = (here[:, 0] > self.reach[j]) & (env.t < self.steps[j]) & env.active[rows, j]
         self._on[rows] = still
-        h, w = env.h, env.w
-        nxt = pos[:, None, :] + DELTAS[None, :, :]  # (R, 9, 2)
-        inside = (nxt[..., 0] >= 0) & (nxt[..., 0] < h) & (nxt[..., 1] >= 0) & (nxt[..., 1] < w)
-        there = field[r_[:, None], nxt[..., 0].clip(0, h - 1), nxt[..., 1].clip(0, w - 1)]
-        # an unreachable or outside cell is masked by the env anyway; the clip keeps it finite
-        step = np.where(inside, np.clip(there - here[:, None], -1, 1), 0)
+        # a move off the grid (inf) gets no pull; the env masks it, as it masks a move
+        # into an unreachable cell (its UNREACHED keeps the difference finite)
+        step = np.where(np.isfinite(there), np.clip(there - here, -1, 1), 0)
         bias[rows, j] = np.where(still[:, None], -PULL * step, 0).astype(np.float32)
         return bias

@@ -52,14 +52,24 @@ def target_costs(
         dist[dist >= UNREACHED] = np.inf
     if fields is not None:
         fields.append(dist.reshape(e, n, h, w))
-    rows = pos[:, 0, None] + DELTAS[None, :, 0]  # (B, 9)
-    cols = pos[:, 1, None] + DELTAS[None, :, 1]
-    inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
-    b = np.broadcast_to(np.arange(e * n)[:, None], rows.shape)
-    cost = np.where(inside, dist[b, rows.clip(0, h - 1), cols.clip(0, w - 1)], np.inf)
+    cost = values_after_moves(dist, np.arange(e * n), pos)
     here = cost[:, 0]
     cost[:, 0] = np.where(np.isfinite(here), here, float(UNREACHED)) + STAY_PENALTY
     return cost.reshape(e, n, 9)
+
+
+def values_after_moves(fields: np.ndarray, which: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """(B, 9) float: field `which[b]` at the cell each of the 9 actions takes `pos[b]` to
+    (action 0: the cell itself); inf where the move leaves the grid.
+
+    fields: (F, H, W) per-cell values; which: (B,) int field index per row; pos: (B, 2) int.
+    """
+    h, w = fields.shape[1:]
+    rows = pos[:, 0, None] + DELTAS[None, :, 0]  # (B, 9)
+    cols = pos[:, 1, None] + DELTAS[None, :, 1]
+    inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
+    at = fields[which[:, None], rows.clip(0, h - 1), cols.clip(0, w - 1)]
+    return np.where(inside, at, np.inf)
 
 
 def choose_actions(
