@@ -42,13 +42,9 @@ from uavcover.link import commands as cmd
 from uavcover.link import mission as mc
 from uavcover.link.envstate import flight_env
 from uavcover.link.fly_base import TICK_S, Flight, FlightVehicle
-from uavcover.mission.items import (
-    VehicleMission,
-    build_items,
-    waypoint_track,
-)
+from uavcover.mission.items import VehicleMission, build_items
 from uavcover.mission.load import Mission
-from uavcover.mission.plan import plan_mission
+from uavcover.mission.plan import flight_figures, plan_mission
 from uavcover.mission.route import route_home
 from uavcover.mission.safety import check_missions
 from uavcover.mission.site import Site
@@ -254,9 +250,9 @@ class StaticFlight(Flight):
         """The plan accounts for endurance: each vehicle's share (its track at cruise) set
         against its battery above the reserve at the measured drain; a share that does not
         fit is said, and the reserve return and a re-plan will take over its rest."""
-        for v, m in zip(team, missions, strict=True):
-            e, n = self.site.frame.to_local(*waypoint_track(m).T)
-            share_s = float(np.sum(np.hypot(np.diff(e), np.diff(n)))) / self.mission.speed_m_s
+        track_m, _ = flight_figures(missions, self.mission, self.site)  # airborne: no climb
+        for v, track in zip(team, track_m, strict=True):
+            share_s = float(track) / self.mission.speed_m_s
             left = self.endurance_s(v)
             if left is None:
                 continue

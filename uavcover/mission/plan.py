@@ -243,10 +243,8 @@ def landing_times(mission: Mission, site: Site, episodes: Episodes) -> np.ndarra
     out = np.full(len(episodes.completed), np.inf)
     for r in np.flatnonzero(episodes.completed):
         one = _one_row(episodes, int(r), int(episodes.end_step[r]))
-        run = PlannerRun("", one, np.zeros((0, 0), dtype=bool), [])
-        run.missions = to_missions(mission, site, one)
-        _figures(run, mission, site)
-        out[r] = float(np.max(run.time_s))  # type: ignore[arg-type]
+        _, time_s = flight_figures(to_missions(mission, site, one), mission, site)
+        out[r] = float(time_s.max())
     return out
 
 
@@ -350,14 +348,23 @@ def to_missions(mission: Mission, site: Site, episodes: Episodes) -> list[Vehicl
     return out
 
 
-def _figures(run: PlannerRun, mission: Mission, site: Site) -> None:
+def flight_figures(
+    missions: list[VehicleMission], mission: Mission, site: Site
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per vehicle mission (n,): the flown track's length in metres (launch, waypoints,
+    return) and the estimated flight time in seconds (that track at cruise speed, plus the
+    climb and the descent)."""
     lengths = []
-    for m in run.missions:
+    for m in missions:
         track = waypoint_track(m)
         e, n = site.frame.to_local(track[:, 0], track[:, 1])
         lengths.append(float(np.sum(np.hypot(np.diff(e), np.diff(n)))))
-    run.track_m = np.asarray(lengths)
-    run.time_s = run.track_m / mission.speed_m_s + 2 * mission.altitude_m / VERTICAL_SPEED_M_S
+    track_m = np.asarray(lengths)
+    return track_m, track_m / mission.speed_m_s + 2 * mission.altitude_m / VERTICAL_SPEED_M_S
+
+
+def _figures(run: PlannerRun, mission: Mission, site: Site) -> None:
+    run.track_m, run.time_s = flight_figures(run.missions, mission, site)
     run.endurance = check_endurance(
         [m.vehicle_id for m in run.missions],
         [v.endurance_s for v in mission.team],  # the missions are in team order
