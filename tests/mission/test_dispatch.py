@@ -45,7 +45,7 @@ def test_the_dispatched_vehicle_is_pulled_beyond_the_wall_then_released() -> Non
     site = build_site(mission)
     config = task_config(mission, site)
     spec = MapSpec(area=site.area, obstacles=site.obstacles, starts=site.starts)
-    free = site.area & ~site.obstacles
+    free = site.free
     reach = np.asarray(site.sensors) // 2
     pull = Dispatch(free, site.starts, np.array([-1, 0]), reach)
     env = CoverageEnv(config, num_envs=2, map_spec=spec)

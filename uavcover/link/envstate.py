@@ -19,16 +19,11 @@ from uavcover.env import CoverageEnv, MapSpec, TaskConfig
 from uavcover.mission.site import Site, nearest_free_cells
 
 
-def free_cells(site: Site) -> np.ndarray:
-    """(H, W) bool cells a vehicle may be on."""
-    return site.area & ~site.obstacles
-
-
 def start_cells(site: Site, wanted: list[tuple[int, int]]) -> np.ndarray:
     """(n, 2) distinct free cells, each the nearest free one not yet taken to `wanted[i]`
     (`site.nearest_free_cells`, the rule launch cells follow)."""
     points = np.asarray(wanted, dtype=float).reshape(-1, 2) + 0.5  # the cells' centres
-    return nearest_free_cells(free_cells(site), points)
+    return nearest_free_cells(site.free, points)
 
 
 def flight_env(

@@ -36,7 +36,7 @@ from uavcover.env.actions import DELTAS
 from uavcover.errors import LinkError, MissionError
 from uavcover.link import commands as cmd
 from uavcover.link.discovery import Discovery
-from uavcover.link.envstate import flight_env, free_cells
+from uavcover.link.envstate import flight_env
 from uavcover.link.fly_base import TICK_S, Flight, FlightVehicle
 from uavcover.link.fly_static import RELAUNCH_MIN_PCT
 from uavcover.planners.grid import UNREACHED, bfs_distance, path_to
@@ -154,7 +154,7 @@ class ReactiveFlight(Flight):
             return 0
         k = max(self.site.sensors)
         seen_from = ndimage.binary_dilation(
-            free_cells(self.discovery.known_site()), structure=np.ones((k, k), bool)
+            self.discovery.known_site().free, structure=np.ones((k, k), bool)
         )
         return 0 if (uncovered & seen_from).any() else int(uncovered.sum())
 
@@ -259,7 +259,7 @@ class ReactiveFlight(Flight):
             return
         self._planner.reset(env)
         actions = np.asarray(self._planner(env))[0]
-        free = free_cells(known)
+        free = known.free
         pos = env.pos[0]
         taken = {
             (int(p[0]), int(p[1]))
@@ -308,7 +308,7 @@ class ReactiveFlight(Flight):
         """The first move of a shortest free path to a cell from which this vehicle's
         footprint sees an uncovered cell (here, if none is reachable or here is one)."""
         k = self.site.sensors[v.index]
-        free = free_cells(self.discovery.known_site())
+        free = self.discovery.known_site().free
         useful = (
             ndimage.binary_dilation(self.tracker.uncovered(), structure=np.ones((k, k), bool))
             & free
@@ -331,7 +331,7 @@ class ReactiveFlight(Flight):
         it moves, of the cell beyond it in the same direction (when that cell is free), so
         that it does not brake before every cell; the next decision comes before it."""
         alt = self.mission.altitude_m
-        free = free_cells(self.discovery.known_site())
+        free = self.discovery.known_site().free
         h, w = free.shape
         for v in self.vehicles:
             if v.lost or v.done or v.target is None:

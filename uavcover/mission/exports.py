@@ -259,7 +259,7 @@ def geojson_collection(
             )
         )
     if with_cells:
-        cells = np.argwhere(site.area & ~site.obstacles)
+        cells = np.argwhere(site.free)
         rings = np.round(site.grid.cell_polygons_geo(cells)[..., ::-1], 8)  # (N, 5, lon/lat)
         coords = rings[:, None].tolist()
         feats.append(

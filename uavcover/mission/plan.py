@@ -266,8 +266,7 @@ def search_size(free_cells: int, vehicles: int) -> int:
 def plan_rollouts(mission: Mission, site: Site) -> int:
     """The rollouts a learned planner's search plays: the mission's `plan_rollouts`, or
     for `auto` the `search_size` of its free cells and team."""
-    free = int((site.area & ~site.obstacles).sum())
-    return mission.plan_rollouts or search_size(free, len(mission.team))
+    return mission.plan_rollouts or search_size(int(site.free.sum()), len(mission.team))
 
 
 def plan_search(
@@ -292,7 +291,7 @@ def plan_search(
     kinds = [(v.launch, k) for v, k in zip(mission.team, site.sensors, strict=True)]
     agent = search_rows(rollouts, dispatch_classes(kinds))
     reach = np.asarray(site.sensors) // 2  # within its sensor's reach of the far cell
-    bias = Dispatch(site.area & ~site.obstacles, site.starts, agent, reach)
+    bias = Dispatch(site.free, site.starts, agent, reach)
     return search_rollout(
         config,
         spec,
@@ -330,7 +329,7 @@ def _one_row(episodes: Episodes, row: int, end: int) -> Episodes:
 def to_missions(mission: Mission, site: Site, episodes: Episodes) -> list[VehicleMission]:
     """Per vehicle, its mission from its cell path in the rollout (plus a way home if needed)."""
     out = []
-    free = site.area & ~site.obstacles
+    free = site.free
     zones = [shapely.prepared.prep(z) for z in site.no_fly_local]
     for i, (v, path) in enumerate(zip(mission.team, episodes.paths(0), strict=True)):
         if zones and len(path) > 1:

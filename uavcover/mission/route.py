@@ -52,8 +52,7 @@ def route_home(
     end = tuple(int(c) for c in path[-1])
     if end == tuple(launch_cell) or not _return_blocked(site, end, launch):
         return path
-    free = site.area & ~site.obstacles
-    way = free_path(free, end, tuple(int(c) for c in launch_cell))
+    way = free_path(site.free, end, tuple(int(c) for c in launch_cell))
     if way is None:
         return path
     return np.concatenate([path, way[1:]])

@@ -45,6 +45,11 @@ class Site:
     starts: np.ndarray
     sensors: tuple[int, ...]
 
+    @property
+    def free(self) -> np.ndarray:
+        """(H, W) bool cells a vehicle may be on: in the area and not blocked."""
+        return self.area & ~self.obstacles
+
 
 def build_site(mission: Mission) -> Site:
     """Rasterize the mission's area and no-fly zones; place the launch cells; size sensors."""
